@@ -1,0 +1,85 @@
+#!/usr/bin/env bash
+# wiresort setup: run once on a new machine; safe to run again (every step checks before it acts).
+#
+#   bash scripts/setup.sh            # system packages, MuJoCo 3.17 library, release build
+#   WIRESORT_SKIP_BUILD=1 bash scripts/setup.sh   # everything but the build
+#
+# What it does:
+#   1. installs the Debian packages the build needs, if missing (needs root or sudo);
+#   2. fetches the MuJoCo 3.17.0 shared library and its plugin/ folder from the `mujoco==3.17.0`
+#      PyPI wheel into third_party/mujoco/lib (git-ignored); .cargo/config.toml points the build at it
+#      and every binary carries an rpath to it, so no LD_LIBRARY_PATH is needed;
+#   3. builds the workspace in release mode (`cargo build --release --locked`).
+set -euo pipefail
+
+ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$ROOT"
+MUJOCO_VERSION=3.17.0
+MJ_DIR="$ROOT/third_party/mujoco"
+TOOLS_VENV="$ROOT/third_party/venv"
+
+say() { printf '\033[1m[setup]\033[0m %s\n' "$*"; }
+
+# ---- 1. Debian packages ------------------------------------------------------------------------
+need_pkgs=()
+for p in build-essential pkg-config python3 python3-venv python3-pip ca-certificates; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || need_pkgs+=("$p")
+done
+if [ ${#need_pkgs[@]} -gt 0 ]; then
+  if command -v apt-get >/dev/null; then
+    SUDO=""; [ "$(id -u)" = 0 ] || SUDO="sudo"
+    say "installing Debian packages: ${need_pkgs[*]}"
+    $SUDO apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${need_pkgs[@]}" >/dev/null
+  else
+    say "warning: not a Debian system; make sure these are installed: ${need_pkgs[*]}"
+  fi
+fi
+
+# ---- 2. Python tool venv (pip for wheels) -------------------------------------------------------
+if [ ! -x "$TOOLS_VENV/bin/python" ]; then
+  say "creating tool venv in third_party/venv"
+  python3 -m venv "$TOOLS_VENV"
+fi
+
+# ---- 3. MuJoCo shared library from the PyPI wheel ----------------------------------------------
+if [ ! -f "$MJ_DIR/lib/libmujoco.so.$MUJOCO_VERSION" ] || [ ! -f "$MJ_DIR/VERSION" ] \
+   || [ "$(cat "$MJ_DIR/VERSION")" != "$MUJOCO_VERSION" ]; then
+  say "fetching MuJoCo $MUJOCO_VERSION from the mujoco==$MUJOCO_VERSION wheel"
+  tmp=$(mktemp -d)
+  trap 'rm -rf "$tmp"' EXIT
+  "$TOOLS_VENV/bin/pip" download -q --no-deps --only-binary=:all: \
+    --platform manylinux_2_28_x86_64 --python-version 3.11 \
+    "mujoco==$MUJOCO_VERSION" -d "$tmp"
+  "$TOOLS_VENV/bin/python" - "$tmp" "$MJ_DIR.tmp" "$MUJOCO_VERSION" <<'PY'
+import glob, os, shutil, sys, zipfile
+tmp, out, ver = sys.argv[1], sys.argv[2], sys.argv[3]
+wheel = glob.glob(os.path.join(tmp, "mujoco-*.whl"))[0]
+shutil.rmtree(out, ignore_errors=True)
+os.makedirs(os.path.join(out, "lib", "plugin"))
+with zipfile.ZipFile(wheel) as z:
+    for name in z.namelist():
+        if name == f"mujoco/libmujoco.so.{ver}":
+            dst = os.path.join(out, "lib", os.path.basename(name))
+        elif name.startswith("mujoco/plugin/") and name.endswith(".so"):
+            dst = os.path.join(out, "lib", "plugin", os.path.basename(name))
+        else:
+            continue
+        with z.open(name) as src, open(dst, "wb") as f:
+            shutil.copyfileobj(src, f)
+PY
+  ln -sf "libmujoco.so.$MUJOCO_VERSION" "$MJ_DIR.tmp/lib/libmujoco.so"
+  echo "$MUJOCO_VERSION" > "$MJ_DIR.tmp/VERSION"
+  rm -rf "$MJ_DIR"
+  mv "$MJ_DIR.tmp" "$MJ_DIR"
+  say "MuJoCo library in third_party/mujoco/lib ($(ls "$MJ_DIR/lib/plugin" | wc -l) plugins)"
+else
+  say "MuJoCo $MUJOCO_VERSION already present"
+fi
+
+# ---- 4. build ----------------------------------------------------------------------------------
+if [ "${WIRESORT_SKIP_BUILD:-0}" != 1 ]; then
+  say "building (release)"
+  cargo build --release --locked
+fi
+say "done"
