@@ -11,7 +11,7 @@ pub mod physics;
 pub mod rotation;
 
 pub use error::{Divergence, SimError};
-pub use physics::{HOME_QPOS, Physics, Pose, SUBSTEPS, TIMESTEP, compile_scene};
+pub use physics::{HOME_QPOS, Physics, Pose, SUBSTEPS, SharedModel, TIMESTEP, compile_scene};
 
 /// MuJoCo version the crate is built against (from the linked library).
 pub fn mujoco_version() -> String {

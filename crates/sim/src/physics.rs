@@ -15,7 +15,7 @@ use crate::error::{Divergence, SimError};
 use crate::gripper::{FINGER_INIT_QPOS, GripperCommand};
 use crate::mjcf::{self, MAX_STICKS, SceneSpec};
 use crate::osc::{ARM_DOF, ArmState, Jacobian, JointMat, JointVec, OscConfig, OscPose};
-use crate::rotation::{mat_from_row_major, matrix_to_quat};
+use crate::rotation::mat_from_row_major;
 
 /// Physics substeps per control step.
 pub const SUBSTEPS: usize = 25;
@@ -43,8 +43,11 @@ pub struct Pose {
     pub quat: [f64; 4],
 }
 
+/// A compiled scene, shared read-only between the simulations of a vectorised env.
+pub type SharedModel = Arc<MjModel>;
+
 /// Compiles the scene with `sticks` sticks into a model shareable between threads.
-pub fn compile_scene(sticks: usize) -> Result<Arc<MjModel>, SimError> {
+pub fn compile_scene(sticks: usize) -> Result<SharedModel, SimError> {
     if sticks == 0 || sticks > MAX_STICKS {
         return Err(SimError::StickCount(sticks));
     }
@@ -59,6 +62,8 @@ pub fn compile_scene(sticks: usize) -> Result<Arc<MjModel>, SimError> {
 struct Ids {
     grip_site: usize,
     hand_body: usize,
+    /// Body carrying the grip site (same frame as the site).
+    eef_body: usize,
     arm_qpos: [usize; ARM_DOF],
     arm_dof: [usize; ARM_DOF],
     finger_qpos: [usize; 2],
@@ -112,6 +117,7 @@ impl Ids {
         Ok(Self {
             grip_site: id(MjtObjBase::mjOBJ_SITE, "site", "grip_site")?,
             hand_body: id(MjtObjBase::mjOBJ_BODY, "body", "right_hand")?,
+            eef_body: id(MjtObjBase::mjOBJ_BODY, "body", "eef")?,
             arm_qpos,
             arm_dof,
             finger_qpos,
@@ -137,7 +143,7 @@ pub struct Physics {
 
 impl Physics {
     /// Physics over a compiled scene (see [`compile_scene`]); the arm starts at [`HOME_QPOS`].
-    pub fn new(model: Arc<MjModel>) -> Result<Self, SimError> {
+    pub fn new(model: SharedModel) -> Result<Self, SimError> {
         let ids = Ids::lookup(&model)?;
         let nv = model.ffi().nv as usize;
         let data = MjData::new(model);
@@ -290,9 +296,11 @@ impl Physics {
         self.data.site_xpos()[self.ids.grip_site]
     }
 
-    /// Grip-site orientation as a quaternion `[w, x, y, z]`.
+    /// Grip-site orientation as a quaternion `[w, x, y, z]`. Taken from the site's body (the
+    /// site has no offset rotation), whose quaternion MuJoCo composes along the kinematic chain,
+    /// so it does not flip sign the way a matrix-to-quaternion conversion can.
     pub fn eef_site_quat(&self) -> [f64; 4] {
-        matrix_to_quat(&mat_from_row_major(&self.data.site_xmat()[self.ids.grip_site]))
+        self.data.xquat()[self.ids.eef_body]
     }
 
     /// Grip-site orientation as a row-major 3×3 matrix.

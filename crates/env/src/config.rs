@@ -1,0 +1,281 @@
+//! Typed task configuration. Unknown keys are errors; [`EnvConfig::validate`] names the field of
+//! any impossible value. Regions left out (`null`) take the default layout for the stick count.
+
+use serde::{Deserialize, Serialize};
+use wiresort_sim::mjcf::{MAX_STICKS, STICK_LENGTH, TABLE_HALF};
+
+use crate::error::ConfigError;
+
+/// Reward mode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum RewardMode {
+    /// `−Σᵢ(‖pᵢ − pᵢ*‖ + 0.1·eᵢ) + 50·1[success]`.
+    #[default]
+    Shaped,
+    /// `50·1[success]` only.
+    Sparse,
+}
+
+/// An axis-aligned rectangle on the table (world x, y in metres), `[lo, hi]` per axis.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Rect {
+    /// x range (m).
+    pub x: [f64; 2],
+    /// y range (m).
+    pub y: [f64; 2],
+}
+
+/// Where a stick may start: a rectangle for its centre and a yaw range (rad).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitRegion {
+    /// x range of the centre (m).
+    pub x: [f64; 2],
+    /// y range of the centre (m).
+    pub y: [f64; 2],
+    /// Yaw range of the stick axis (rad); a stick's yaw is only defined modulo π.
+    pub yaw: [f64; 2],
+}
+
+/// The task configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EnvConfig {
+    /// Number of sticks, 1..=8.
+    pub sticks: usize,
+    /// Episode length in control steps (20 Hz).
+    pub horizon: usize,
+    /// Reward mode.
+    pub reward: RewardMode,
+    /// Success bonus added to the reward once every stick is placed.
+    pub success_bonus: f64,
+    /// Weight of the yaw error in the shaped reward (λ_rot).
+    pub yaw_weight: f64,
+    /// A stick is placed when its centre is within this distance of its goal (m) ...
+    pub success_pos_tol: f64,
+    /// ... and its yaw within this angle of the goal yaw, modulo π (rad).
+    pub success_yaw_tol: f64,
+    /// End the episode (terminated) as soon as every stick is placed.
+    pub terminate_on_success: bool,
+    /// Standard deviation of the Gaussian noise added to the arm's home posture at reset (rad);
+    /// 0 starts exactly at home (robosuite `initialization_noise=None`).
+    pub init_noise: f64,
+    /// Goal yaw of every stick (rad): a fixed task constant, not part of the observation.
+    pub goal_yaw: f64,
+    /// Start region of each stick (`None`: the default layout for `sticks`).
+    pub init_regions: Option<Vec<InitRegion>>,
+    /// Goal band of each stick (`None`: the default layout for `sticks`).
+    pub goal_regions: Option<Vec<Rect>>,
+    /// Smallest allowed distance between the surfaces of two sticks at reset (m).
+    pub min_stick_gap: f64,
+    /// Smallest allowed distance between a stick's start and its goal (m).
+    pub min_goal_distance: f64,
+    /// Run seed: resets of a `VecEnv` and of CLI commands derive from it.
+    pub seed: u64,
+}
+
+impl Default for EnvConfig {
+    fn default() -> Self {
+        Self {
+            sticks: 1,
+            horizon: 500,
+            reward: RewardMode::Shaped,
+            success_bonus: 50.0,
+            yaw_weight: 0.1,
+            success_pos_tol: 0.03,
+            success_yaw_tol: 0.1745,
+            terminate_on_success: true,
+            init_noise: 0.02,
+            goal_yaw: 0.0,
+            init_regions: None,
+            goal_regions: None,
+            min_stick_gap: 0.02,
+            min_goal_distance: 0.08,
+            seed: 0,
+        }
+    }
+}
+
+/// The default start region of stick `i` of `n`: stick 0 on the −Y side, stick 1 on +Y, further
+/// sticks alternate sides. One stick may start anywhere in the reachable band of the table.
+pub fn default_init_region(i: usize, n: usize) -> InitRegion {
+    let half_turn = std::f64::consts::FRAC_PI_2;
+    if n == 1 {
+        return InitRegion { x: [-0.15, 0.15], y: [-0.25, 0.25], yaw: [-half_turn, half_turn] };
+    }
+    let y = if i % 2 == 0 { [-0.28, -0.14] } else { [0.14, 0.28] };
+    InitRegion { x: [-0.15, 0.15], y, yaw: [-half_turn, half_turn] }
+}
+
+/// The default goal band of stick `i` of `n`: narrow bands near the table centre, ordered along
+/// y (stick 0 most negative), 12 cm apart so open fingers clear a stick already placed (closer
+/// for more than five sticks, to stay on the table).
+pub fn default_goal_region(i: usize, n: usize) -> Rect {
+    let spacing = if n > 1 { (0.56 / (n as f64 - 1.0)).min(0.12) } else { 0.0 };
+    let centre = (i as f64 - (n as f64 - 1.0) / 2.0) * spacing;
+    let half = if n == 1 { 0.04 } else { 0.015 };
+    // N = 2 puts the bands at y ∈ ±[0.045, 0.075]: stick 0 on the −Y side, stick 1 on +Y.
+    Rect { x: [-0.04, 0.04], y: [centre - half, centre + half] }
+}
+
+impl EnvConfig {
+    /// The default configuration for `sticks` sticks.
+    pub fn for_sticks(sticks: usize) -> Self {
+        Self { sticks, ..Self::default() }
+    }
+
+    /// Start regions, one per stick (defaults filled in).
+    pub fn init_regions(&self) -> Vec<InitRegion> {
+        self.init_regions
+            .clone()
+            .unwrap_or_else(|| (0..self.sticks).map(|i| default_init_region(i, self.sticks)).collect())
+    }
+
+    /// Goal bands, one per stick (defaults filled in).
+    pub fn goal_regions(&self) -> Vec<Rect> {
+        self.goal_regions
+            .clone()
+            .unwrap_or_else(|| (0..self.sticks).map(|i| default_goal_region(i, self.sticks)).collect())
+    }
+
+    /// The configuration with every default filled in (what runs record).
+    pub fn resolved(&self) -> Self {
+        Self {
+            init_regions: Some(self.init_regions()),
+            goal_regions: Some(self.goal_regions()),
+            ..self.clone()
+        }
+    }
+
+    /// Parses a JSON configuration, rejecting unknown keys, then validates it.
+    pub fn from_json(text: &str) -> Result<Self, ConfigError> {
+        let c: Self = serde_json::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        c.validate()?;
+        Ok(c)
+    }
+
+    /// Checks every value; the error names the offending field.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let bad = |field: String, reason: String| Err(ConfigError::Invalid { field, reason });
+        if self.sticks == 0 || self.sticks > MAX_STICKS {
+            return bad("sticks".into(), format!("{} is not in 1..={MAX_STICKS}", self.sticks));
+        }
+        if self.horizon == 0 {
+            return bad("horizon".into(), "must be at least 1 step".into());
+        }
+        for (name, v) in [
+            ("success_pos_tol", self.success_pos_tol),
+            ("success_yaw_tol", self.success_yaw_tol),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(name.into(), format!("{v} must be a positive number"));
+            }
+        }
+        for (name, v) in [
+            ("init_noise", self.init_noise),
+            ("yaw_weight", self.yaw_weight),
+            ("min_stick_gap", self.min_stick_gap),
+            ("min_goal_distance", self.min_goal_distance),
+            ("success_bonus", self.success_bonus),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(name.into(), format!("{v} must be a non-negative number"));
+            }
+        }
+        if !self.goal_yaw.is_finite() {
+            return bad("goal_yaw".into(), "must be finite".into());
+        }
+        // A stick centred at c reaches c ± L/2 along its axis: keep centres that far inside.
+        let limit = TABLE_HALF - STICK_LENGTH / 2.0;
+        let check_range = |field: String, r: [f64; 2], lim: f64| -> Result<(), ConfigError> {
+            if !(r[0].is_finite() && r[1].is_finite()) || r[0] > r[1] {
+                return Err(ConfigError::Invalid { field, reason: format!("{r:?} is not a range [lo, hi]") });
+            }
+            if r[0] < -lim || r[1] > lim {
+                return Err(ConfigError::Invalid {
+                    field,
+                    reason: format!("{r:?} leaves the table (centres must stay within ±{lim:.2} m)"),
+                });
+            }
+            Ok(())
+        };
+        if let Some(v) = &self.init_regions {
+            if v.len() != self.sticks {
+                return bad("init_regions".into(), format!("has {} entries for {} sticks", v.len(), self.sticks));
+            }
+        }
+        if let Some(v) = &self.goal_regions {
+            if v.len() != self.sticks {
+                return bad("goal_regions".into(), format!("has {} entries for {} sticks", v.len(), self.sticks));
+            }
+        }
+        for (i, r) in self.init_regions().iter().enumerate() {
+            check_range(format!("init_regions[{i}].x"), r.x, limit)?;
+            check_range(format!("init_regions[{i}].y"), r.y, limit)?;
+            check_range(format!("init_regions[{i}].yaw"), r.yaw, 2.0 * std::f64::consts::PI)?;
+        }
+        for (i, r) in self.goal_regions().iter().enumerate() {
+            check_range(format!("goal_regions[{i}].x"), r.x, limit)?;
+            check_range(format!("goal_regions[{i}].y"), r.y, limit)?;
+        }
+        Ok(())
+    }
+
+    /// A stable 64-bit hash of the resolved configuration (hex), for datasets and run manifests.
+    pub fn hash_hex(&self) -> String {
+        let text = serde_json::to_string(&self.resolved()).expect("config serialises");
+        format!("{:016x}", crate::rng::derive_seed(0, &text, &[]))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unknown_keys_are_rejected_by_name() {
+        let e = EnvConfig::from_json(r#"{"sticks": 2, "horizn": 10}"#).unwrap_err();
+        assert!(e.to_string().contains("horizn"), "{e}");
+    }
+
+    #[test]
+    fn impossible_values_name_their_field() {
+        for (json, field) in [
+            (r#"{"sticks": 0}"#, "sticks"),
+            (r#"{"horizon": 0}"#, "horizon"),
+            (r#"{"goal_regions": [{"x": [0.0, 0.5], "y": [0.0, 0.0]}]}"#, "goal_regions[0].x"),
+            (r#"{"init_regions": [{"x": [0.1, -0.1], "y": [0.0, 0.0], "yaw": [0, 1]}]}"#, "init_regions[0].x"),
+            (r#"{"sticks": 2, "goal_regions": [{"x": [0, 0], "y": [0, 0]}]}"#, "goal_regions"),
+            (r#"{"success_pos_tol": -1}"#, "success_pos_tol"),
+        ] {
+            let e = EnvConfig::from_json(json).unwrap_err();
+            match &e {
+                ConfigError::Invalid { field: f, .. } => assert_eq!(f, field, "{json}: {e}"),
+                other => panic!("{json}: unexpected {other}"),
+            }
+        }
+    }
+
+    #[test]
+    fn defaults_are_valid_for_every_supported_count() {
+        for n in 1..=MAX_STICKS {
+            EnvConfig::for_sticks(n).validate().unwrap();
+        }
+        let c = EnvConfig::for_sticks(2);
+        let g = c.goal_regions();
+        assert!(g[0].y[1] < 0.0 && g[1].y[0] > 0.0, "stick 0 goal on −Y, stick 1 on +Y");
+        let r = c.init_regions();
+        assert!(r[0].y[1] < 0.0 && r[1].y[0] > 0.0, "stick 0 starts on −Y, stick 1 on +Y");
+    }
+
+    #[test]
+    fn reward_mode_is_an_enum_in_json() {
+        let c = EnvConfig::from_json(r#"{"reward": "sparse"}"#).unwrap();
+        assert_eq!(c.reward, RewardMode::Sparse);
+        assert!(EnvConfig::from_json(r#"{"reward": "dense"}"#).is_err());
+        let round = EnvConfig::from_json(&serde_json::to_string(&c.resolved()).unwrap()).unwrap();
+        assert_eq!(round, c.resolved());
+    }
+}

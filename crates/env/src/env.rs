@@ -1,0 +1,274 @@
+//! `WireSortEnv`: the single-environment API (`reset(seed)`, `step(&Action)`).
+
+use wiresort_sim::{Physics, Pose, SharedModel, compile_scene};
+
+use crate::config::EnvConfig;
+use crate::error::EnvError;
+use crate::obs::{ACTION_DIM, ACTION_NAMES, ObsLayout};
+use crate::reset::sample_placement;
+use crate::task::{self, StickError};
+
+/// One 7-D OSC_POSE action `[dx, dy, dz, droll, dpitch, dyaw, grip]`. Values outside [−1, 1]
+/// are clipped by the controller (like robosuite); non-finite values are rejected by `step`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Action(pub [f32; ACTION_DIM]);
+
+impl Action {
+    /// The zero action (hold pose, leave the gripper target where it is).
+    pub const ZERO: Action = Action([0.0; ACTION_DIM]);
+
+    /// An action from a slice of exactly 7 values.
+    pub fn from_slice(v: &[f32]) -> Result<Self, EnvError> {
+        let a: [f32; ACTION_DIM] = v.try_into().map_err(|_| EnvError::ActionLength { got: v.len() })?;
+        Ok(Self(a))
+    }
+
+    fn check_finite(&self) -> Result<(), EnvError> {
+        match self.0.iter().position(|v| !v.is_finite()) {
+            Some(index) => Err(EnvError::ActionNotFinite { index, name: ACTION_NAMES[index], value: self.0[index] }),
+            None => Ok(()),
+        }
+    }
+}
+
+/// Diagnostics of one step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepInfo {
+    /// Control steps taken in this episode (1 after the first step).
+    pub step: usize,
+    /// Position and yaw error of every stick.
+    pub stick_errors: Vec<StickError>,
+    /// Which sticks are within tolerance.
+    pub placed: Vec<bool>,
+    /// Set when the physics diverged: the episode is truncated, and the returned observation is
+    /// the last valid one.
+    pub divergence: Option<String>,
+}
+
+/// Result of one step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Step {
+    /// Observation after the step (`obs_dim()` values).
+    pub obs: Vec<f32>,
+    /// Reward of the step.
+    pub reward: f64,
+    /// The episode ended because the task was solved (with `terminate_on_success`).
+    pub terminated: bool,
+    /// The episode ended for another reason: horizon reached, or physics divergence.
+    pub truncated: bool,
+    /// Every stick is placed after this step.
+    pub success: bool,
+    /// Diagnostics.
+    pub info: StepInfo,
+}
+
+impl Step {
+    /// Whether the episode is over.
+    pub fn done(&self) -> bool {
+        self.terminated || self.truncated
+    }
+}
+
+/// Privileged simulator state for scripted experts; never part of the observation contract.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PrivilegedState {
+    /// Grip-site position (m).
+    pub eef_pos: [f64; 3],
+    /// Grip-site orientation `[w, x, y, z]`.
+    pub eef_quat: [f64; 4],
+    /// Grip-site orientation, row-major 3×3.
+    pub eef_mat: [f64; 9],
+    /// Finger opening (m).
+    pub gripper_width: f64,
+    /// Stick poses.
+    pub sticks: Vec<Pose>,
+    /// Linear speed of each stick (m/s).
+    pub stick_speeds: Vec<f64>,
+    /// Goal poses.
+    pub goals: Vec<Pose>,
+    /// Goal yaw (rad).
+    pub goal_yaw: f64,
+}
+
+/// The wire-sorting task over one MuJoCo simulation.
+pub struct WireSortEnv {
+    config: EnvConfig,
+    physics: Physics,
+    layout: ObsLayout,
+    t: usize,
+    /// False before the first reset and after the episode ended.
+    running: bool,
+    last_obs: Vec<f32>,
+}
+
+impl WireSortEnv {
+    /// Validates `config` and compiles its scene.
+    pub fn new(config: EnvConfig) -> Result<Self, EnvError> {
+        config.validate()?;
+        let model = compile_scene(config.sticks)?;
+        Self::with_model(config, model)
+    }
+
+    /// An environment over an already compiled scene (shared between the envs of a `VecEnv`).
+    pub fn with_model(config: EnvConfig, model: SharedModel) -> Result<Self, EnvError> {
+        config.validate()?;
+        let physics = Physics::new(model)?;
+        if physics.sticks() != config.sticks {
+            return Err(EnvError::Config(crate::error::ConfigError::Invalid {
+                field: "sticks".into(),
+                reason: format!("{} but the model has {} sticks", config.sticks, physics.sticks()),
+            }));
+        }
+        let layout = ObsLayout::new(config.sticks);
+        let last_obs = vec![0.0; layout.dim()];
+        Ok(Self { config, physics, layout, t: 0, running: false, last_obs })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &EnvConfig {
+        &self.config
+    }
+
+    /// Observation dimension, `50 + 10·N`.
+    pub fn obs_dim(&self) -> usize {
+        self.layout.dim()
+    }
+
+    /// Action dimension (7).
+    pub fn action_dim(&self) -> usize {
+        ACTION_DIM
+    }
+
+    /// The observation index map.
+    pub fn obs_index_map(&self) -> &ObsLayout {
+        &self.layout
+    }
+
+    /// Starts an episode; the reset is a pure function of (config, `seed`).
+    pub fn reset(&mut self, seed: u64) -> Result<Vec<f32>, EnvError> {
+        let p = sample_placement(&self.config, seed)?;
+        self.physics.reset(p.arm_q, &p.sticks, &p.goals);
+        self.t = 0;
+        self.running = true;
+        self.last_obs = self.observation();
+        Ok(self.last_obs.clone())
+    }
+
+    /// Advances one control step (25 physics substeps).
+    pub fn step(&mut self, action: &Action) -> Result<Step, EnvError> {
+        if !self.running {
+            return Err(EnvError::EpisodeOver);
+        }
+        action.check_finite()?;
+        let a = action.0.map(f64::from);
+        let result = self.physics.control_step(&[a[0], a[1], a[2], a[3], a[4], a[5]], a[6]);
+        self.t += 1;
+        let (errors, placed) = self.stick_errors();
+        let (mut reward, mut success) = task::reward(&errors, &self.config);
+        let divergence = result.err().map(|d| d.to_string());
+        let obs = if divergence.is_some() {
+            reward = 0.0;
+            success = false;
+            self.last_obs.clone()
+        } else {
+            self.observation()
+        };
+        let terminated = success && self.config.terminate_on_success;
+        let truncated = !terminated && (self.t >= self.config.horizon || divergence.is_some());
+        if terminated || truncated {
+            self.running = false;
+        }
+        self.last_obs.clone_from(&obs);
+        Ok(Step {
+            obs,
+            reward,
+            terminated,
+            truncated,
+            success,
+            info: StepInfo { step: self.t, stick_errors: errors, placed, divergence },
+        })
+    }
+
+    fn stick_errors(&self) -> (Vec<StickError>, Vec<bool>) {
+        let errors: Vec<StickError> = (0..self.config.sticks)
+            .map(|i| {
+                let goal = self.physics.goal_pose(i);
+                task::stick_error(&self.physics.stick_pose(i), &goal.pos, self.config.goal_yaw)
+            })
+            .collect();
+        let placed = errors.iter().map(|e| task::placed(e, &self.config)).collect();
+        (errors, placed)
+    }
+
+    /// The current observation (layout in [`crate::obs`]).
+    pub fn observation(&self) -> Vec<f32> {
+        let p = &self.physics;
+        let mut o: Vec<f64> = Vec::with_capacity(self.layout.dim());
+        let (q, qd, qdd) = p.arm_joints();
+        o.extend_from_slice(&q);
+        o.extend(q.iter().map(|v| v.cos()));
+        o.extend(q.iter().map(|v| v.sin()));
+        o.extend_from_slice(&qd);
+        o.extend_from_slice(&qdd);
+        o.extend_from_slice(&p.eef_pos());
+        o.extend_from_slice(&p.hand_quat());
+        o.extend_from_slice(&p.eef_site_quat());
+        let (fq, fqd) = p.fingers();
+        o.extend_from_slice(&fq);
+        o.extend_from_slice(&fqd);
+        for i in 0..self.config.sticks {
+            let s = p.stick_pose(i);
+            o.extend_from_slice(&s.pos);
+            o.extend_from_slice(&s.quat);
+            o.extend_from_slice(&p.goal_pose(i).pos);
+        }
+        debug_assert_eq!(o.len(), self.layout.dim());
+        o.into_iter().map(|v| v as f32).collect()
+    }
+
+    /// Privileged state for scripted experts (the oracle).
+    pub fn privileged(&self) -> PrivilegedState {
+        let p = &self.physics;
+        let n = self.config.sticks;
+        PrivilegedState {
+            eef_pos: p.eef_pos(),
+            eef_quat: p.eef_site_quat(),
+            eef_mat: p.eef_site_mat(),
+            gripper_width: p.gripper_width(),
+            sticks: (0..n).map(|i| p.stick_pose(i)).collect(),
+            stick_speeds: (0..n).map(|i| p.stick_speed(i)).collect(),
+            goals: (0..n).map(|i| p.goal_pose(i)).collect(),
+            goal_yaw: self.config.goal_yaw,
+        }
+    }
+
+    /// Control steps taken in the current episode.
+    pub fn elapsed(&self) -> usize {
+        self.t
+    }
+
+    /// The simulation state vector for exact replay (see [`Physics::state`]).
+    pub fn sim_state(&self) -> Vec<f64> {
+        self.physics.state()
+    }
+
+    /// The physics (read-only), e.g. for rendering.
+    pub fn physics(&self) -> &Physics {
+        &self.physics
+    }
+
+    /// Applies `actions` from reset `seed` and returns the observations: row 0 after reset, row k
+    /// after action k−1. Stops early if the episode ends.
+    pub fn rollout(&mut self, seed: u64, actions: &[Action]) -> Result<Vec<Vec<f32>>, EnvError> {
+        let mut out = vec![self.reset(seed)?];
+        for a in actions {
+            let s = self.step(a)?;
+            let done = s.done();
+            out.push(s.obs);
+            if done {
+                break;
+            }
+        }
+        Ok(out)
+    }
+}

@@ -1,0 +1,146 @@
+//! Observation layout: 50 proprioceptive values, then 10 per stick (`50 + 10·N`, f32).
+//!
+//! | field           | dims | content                                             |
+//! |-----------------|------|-----------------------------------------------------|
+//! | joint_pos       | 7    | arm joint angles (rad)                              |
+//! | joint_pos_cos   | 7    | cos of the joint angles                             |
+//! | joint_pos_sin   | 7    | sin of the joint angles                             |
+//! | joint_vel       | 7    | joint velocities (rad/s)                            |
+//! | joint_acc       | 7    | joint accelerations (rad/s², MuJoCo `qacc`)         |
+//! | eef_pos         | 3    | grip-site position (m, world)                       |
+//! | eef_quat        | 4    | hand body orientation `[w, x, y, z]`                |
+//! | eef_site_quat   | 4    | grip-site orientation `[w, x, y, z]`                |
+//! | gripper_qpos    | 2    | finger joint positions (m)                          |
+//! | gripper_qvel    | 2    | finger joint velocities (m/s)                       |
+//! | stick{i}_pos    | 3    | stick centre (m, world)                             |
+//! | stick{i}_quat   | 4    | stick orientation `[w, x, y, z]` (axis = local x)   |
+//! | stick{i}_goal   | 3    | goal position of the stick centre (m, world)        |
+
+use serde::{Deserialize, Serialize};
+use std::ops::Range;
+
+/// Number of proprioceptive dimensions.
+pub const PROPRIO_DIM: usize = 50;
+/// Dimensions per stick.
+pub const PER_STICK_DIM: usize = 10;
+/// Action dimensions: `[dx, dy, dz, droll, dpitch, dyaw, grip]`.
+pub const ACTION_DIM: usize = 7;
+/// Names of the action components.
+pub const ACTION_NAMES: [&str; ACTION_DIM] = ["dx", "dy", "dz", "droll", "dpitch", "dyaw", "grip"];
+
+/// One named slice of the observation vector.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ObsField {
+    /// Field name, e.g. `eef_pos` or `stick1_quat`.
+    pub name: String,
+    /// First index.
+    pub start: usize,
+    /// One past the last index.
+    pub end: usize,
+}
+
+impl ObsField {
+    /// The index range.
+    pub fn range(&self) -> Range<usize> {
+        self.start..self.end
+    }
+}
+
+/// The ordered index map of an observation vector.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ObsLayout {
+    fields: Vec<ObsField>,
+}
+
+impl ObsLayout {
+    /// The layout for `sticks` sticks.
+    pub fn new(sticks: usize) -> Self {
+        let mut fields = Vec::new();
+        let mut at = 0;
+        let mut push = |name: String, len: usize| {
+            fields.push(ObsField { name, start: at, end: at + len });
+            at += len;
+        };
+        for (name, len) in [
+            ("joint_pos", 7),
+            ("joint_pos_cos", 7),
+            ("joint_pos_sin", 7),
+            ("joint_vel", 7),
+            ("joint_acc", 7),
+            ("eef_pos", 3),
+            ("eef_quat", 4),
+            ("eef_site_quat", 4),
+            ("gripper_qpos", 2),
+            ("gripper_qvel", 2),
+        ] {
+            push(name.to_string(), len);
+        }
+        for i in 0..sticks {
+            push(format!("stick{i}_pos"), 3);
+            push(format!("stick{i}_quat"), 4);
+            push(format!("stick{i}_goal"), 3);
+        }
+        Self { fields }
+    }
+
+    /// Total dimension.
+    pub fn dim(&self) -> usize {
+        self.fields.last().map_or(0, |f| f.end)
+    }
+
+    /// The fields in order.
+    pub fn fields(&self) -> &[ObsField] {
+        &self.fields
+    }
+
+    /// The range of field `name`, if present.
+    pub fn range(&self, name: &str) -> Option<Range<usize>> {
+        self.fields.iter().find(|f| f.name == name).map(ObsField::range)
+    }
+
+    /// Number of sticks this layout describes.
+    pub fn sticks(&self) -> usize {
+        (self.dim() - PROPRIO_DIM) / PER_STICK_DIM
+    }
+
+    /// Column names, one per dimension (`eef_pos[0]`, ...), e.g. for CSV headers.
+    pub fn column_names(&self) -> Vec<String> {
+        self.fields
+            .iter()
+            .flat_map(|f| (0..f.end - f.start).map(move |k| format!("{}[{k}]", f.name)))
+            .collect()
+    }
+
+    /// The index map as an ordered JSON object `{name: [start, end], ...}`.
+    pub fn to_json(&self) -> serde_json::Value {
+        let map: serde_json::Map<String, serde_json::Value> = self
+            .fields
+            .iter()
+            .map(|f| (f.name.clone(), serde_json::json!([f.start, f.end])))
+            .collect();
+        serde_json::Value::Object(map)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dims_follow_fifty_plus_ten_per_stick() {
+        for n in 1..=4 {
+            let l = ObsLayout::new(n);
+            assert_eq!(l.dim(), 50 + 10 * n);
+            assert_eq!(l.sticks(), n);
+            assert_eq!(l.column_names().len(), l.dim());
+        }
+        let l = ObsLayout::new(2);
+        assert_eq!(l.range("eef_pos"), Some(35..38));
+        assert_eq!(l.range("gripper_qvel"), Some(48..50));
+        assert_eq!(l.range("stick1_goal"), Some(67..70));
+        assert_eq!(l.to_json()["stick0_pos"], serde_json::json!([50, 53]));
+        let json = l.to_json();
+        let keys: Vec<&String> = json.as_object().unwrap().keys().collect();
+        assert_eq!(keys[0], "joint_pos", "the JSON keeps layout order");
+    }
+}
