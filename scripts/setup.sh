@@ -36,6 +36,15 @@ if [ ${#need_pkgs[@]} -gt 0 ]; then
   fi
 fi
 
+# ---- 1b. Rust toolchain pieces ------------------------------------------------------------------
+command -v cargo >/dev/null || { echo "cargo not found: install Rust (rustup) first" >&2; exit 1; }
+for comp in rustfmt clippy; do
+  if ! cargo "$( [ $comp = rustfmt ] && echo fmt || echo clippy )" --version >/dev/null 2>&1; then
+    say "adding rustup component $comp"
+    rustup component add "$comp"
+  fi
+done
+
 # ---- 2. Python tool venv (pip for wheels) -------------------------------------------------------
 if [ ! -x "$TOOLS_VENV/bin/python" ]; then
   say "creating tool venv in third_party/venv"

@@ -11,10 +11,7 @@ pub fn link_mujoco_rpath() {
         Ok(dir) => {
             let lib = std::path::Path::new(&dir).join("libmujoco.so");
             if !lib.exists() {
-                println!(
-                    "cargo::warning={} is missing: run `bash scripts/setup.sh` first",
-                    lib.display()
-                );
+                println!("cargo::warning={} is missing: run `bash scripts/setup.sh` first", lib.display());
             }
             println!("cargo::rustc-link-arg=-Wl,-rpath,{dir}");
         }

@@ -45,7 +45,12 @@ pub fn process_cpu_seconds() -> f64 {
 /// Steps `envs` environments with uniform random actions in [−1, 1] (seeded from
 /// `config.seed`, substream `bench_actions`) for at least `steps` control steps in total, with
 /// automatic resets, and reports the throughput.
-pub fn bench_env(config: &EnvConfig, steps: usize, envs: usize, threads: usize) -> Result<BenchReport, EnvError> {
+pub fn bench_env(
+    config: &EnvConfig,
+    steps: usize,
+    envs: usize,
+    threads: usize,
+) -> Result<BenchReport, EnvError> {
     let mut venv = VecEnv::new(config.clone(), envs, threads)?;
     let mut rng = Rng::substream(config.seed, "bench_actions", &[]);
     venv.reset()?;

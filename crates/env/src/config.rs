@@ -105,7 +105,7 @@ pub fn default_init_region(i: usize, n: usize) -> InitRegion {
     if n == 1 {
         return InitRegion { x: [-0.15, 0.15], y: [-0.25, 0.25], yaw: [-half_turn, half_turn] };
     }
-    let y = if i % 2 == 0 { [-0.28, -0.14] } else { [0.14, 0.28] };
+    let y = if i.is_multiple_of(2) { [-0.28, -0.14] } else { [0.14, 0.28] };
     InitRegion { x: [-0.15, 0.15], y, yaw: [-half_turn, half_turn] }
 }
 
@@ -165,10 +165,9 @@ impl EnvConfig {
         if self.horizon == 0 {
             return bad("horizon".into(), "must be at least 1 step".into());
         }
-        for (name, v) in [
-            ("success_pos_tol", self.success_pos_tol),
-            ("success_yaw_tol", self.success_yaw_tol),
-        ] {
+        for (name, v) in
+            [("success_pos_tol", self.success_pos_tol), ("success_yaw_tol", self.success_yaw_tol)]
+        {
             if !(v.is_finite() && v > 0.0) {
                 return bad(name.into(), format!("{v} must be a positive number"));
             }
@@ -201,14 +200,13 @@ impl EnvConfig {
             }
             Ok(())
         };
-        if let Some(v) = &self.init_regions {
-            if v.len() != self.sticks {
-                return bad("init_regions".into(), format!("has {} entries for {} sticks", v.len(), self.sticks));
-            }
-        }
-        if let Some(v) = &self.goal_regions {
-            if v.len() != self.sticks {
-                return bad("goal_regions".into(), format!("has {} entries for {} sticks", v.len(), self.sticks));
+        let counts = [
+            ("init_regions", self.init_regions.as_ref().map(Vec::len)),
+            ("goal_regions", self.goal_regions.as_ref().map(Vec::len)),
+        ];
+        for (name, len) in counts {
+            if let Some(len) = len.filter(|&l| l != self.sticks) {
+                return bad(name.into(), format!("has {len} entries for {} sticks", self.sticks));
             }
         }
         for (i, r) in self.init_regions().iter().enumerate() {
@@ -246,7 +244,10 @@ mod tests {
             (r#"{"sticks": 0}"#, "sticks"),
             (r#"{"horizon": 0}"#, "horizon"),
             (r#"{"goal_regions": [{"x": [0.0, 0.5], "y": [0.0, 0.0]}]}"#, "goal_regions[0].x"),
-            (r#"{"init_regions": [{"x": [0.1, -0.1], "y": [0.0, 0.0], "yaw": [0, 1]}]}"#, "init_regions[0].x"),
+            (
+                r#"{"init_regions": [{"x": [0.1, -0.1], "y": [0.0, 0.0], "yaw": [0, 1]}]}"#,
+                "init_regions[0].x",
+            ),
             (r#"{"sticks": 2, "goal_regions": [{"x": [0, 0], "y": [0, 0]}]}"#, "goal_regions"),
             (r#"{"success_pos_tol": -1}"#, "success_pos_tol"),
         ] {

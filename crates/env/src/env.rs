@@ -25,7 +25,9 @@ impl Action {
 
     fn check_finite(&self) -> Result<(), EnvError> {
         match self.0.iter().position(|v| !v.is_finite()) {
-            Some(index) => Err(EnvError::ActionNotFinite { index, name: ACTION_NAMES[index], value: self.0[index] }),
+            Some(index) => {
+                Err(EnvError::ActionNotFinite { index, name: ACTION_NAMES[index], value: self.0[index] })
+            }
             None => Ok(()),
         }
     }

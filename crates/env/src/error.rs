@@ -49,7 +49,9 @@ pub enum EnvError {
     #[error("step called on an episode that has ended (or was never reset): call reset first")]
     EpisodeOver,
     /// Rejection sampling of a reset found no valid placement.
-    #[error("reset seed {seed}: no non-overlapping placement of the sticks after {tries} tries; the regions are too small for min_stick_gap / min_goal_distance")]
+    #[error(
+        "reset seed {seed}: no non-overlapping placement of the sticks after {tries} tries; the regions are too small for min_stick_gap / min_goal_distance"
+    )]
     Placement {
         /// The reset seed.
         seed: u64,

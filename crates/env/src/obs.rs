@@ -113,11 +113,8 @@ impl ObsLayout {
 
     /// The index map as an ordered JSON object `{name: [start, end], ...}`.
     pub fn to_json(&self) -> serde_json::Value {
-        let map: serde_json::Map<String, serde_json::Value> = self
-            .fields
-            .iter()
-            .map(|f| (f.name.clone(), serde_json::json!([f.start, f.end])))
-            .collect();
+        let map: serde_json::Map<String, serde_json::Value> =
+            self.fields.iter().map(|f| (f.name.clone(), serde_json::json!([f.start, f.end]))).collect();
         serde_json::Value::Object(map)
     }
 }

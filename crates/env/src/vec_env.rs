@@ -43,11 +43,8 @@ impl VecEnv {
         let envs = (0..num_envs.max(1))
             .map(|_| WireSortEnv::with_model(config.clone(), model.clone()))
             .collect::<Result<Vec<_>, _>>()?;
-        let threads = if threads == 0 {
-            std::thread::available_parallelism().map_or(1, |n| n.get())
-        } else {
-            threads
-        };
+        let threads =
+            if threads == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { threads };
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .thread_name(|i| format!("wiresort-env-{i}"))
@@ -82,10 +79,7 @@ impl VecEnv {
         self.episodes.iter_mut().for_each(|e| *e = 0);
         let envs = &mut self.envs;
         self.pool.install(|| {
-            envs.par_iter_mut()
-                .enumerate()
-                .map(|(i, env)| env.reset(episode_seed(seed, i, 0)))
-                .collect()
+            envs.par_iter_mut().enumerate().map(|(i, env)| env.reset(episode_seed(seed, i, 0))).collect()
         })
     }
 

@@ -117,10 +117,8 @@ impl OscPose {
         let c = |v: f64| v.clamp(-1.0, 1.0);
         let dp = Vector3::new(c(delta[0]), c(delta[1]), c(delta[2])) * self.config.pos_scale;
         let dw = Vector3::new(c(delta[3]), c(delta[4]), c(delta[5])) * self.config.ori_scale;
-        self.goal = Some(PoseGoal {
-            pos: state.site_pos + dp,
-            rot: axis_angle_to_matrix(&dw) * state.site_rot,
-        });
+        self.goal =
+            Some(PoseGoal { pos: state.site_pos + dp, rot: axis_angle_to_matrix(&dw) * state.site_rot });
     }
 
     /// Joint torques for `state` (N·m), clipped to the torque limits.
@@ -143,9 +141,8 @@ impl OscPose {
         let lambda_ori = pinv3(&(jr * m_inv * jr.transpose()));
         let lambda_full = pinv6(&(state.jac * m_inv * state.jac.transpose()));
 
-        let mut tau = jp.transpose() * (lambda_pos * force)
-            + jr.transpose() * (lambda_ori * torque)
-            + state.bias;
+        let mut tau =
+            jp.transpose() * (lambda_pos * force) + jr.transpose() * (lambda_ori * torque) + state.bias;
 
         let jbar = m_inv * state.jac.transpose() * lambda_full;
         let nullspace = JointMat::identity() - jbar * state.jac;

@@ -105,8 +105,7 @@ impl Ids {
         let mut goal_mocap = Vec::new();
         let mocapid = model.body_mocapid();
         for i in 0..MAX_STICKS {
-            let Some(j) = model.name_to_id(MjtObjBase::mjOBJ_JOINT, &format!("stick{i}_joint"))
-            else {
+            let Some(j) = model.name_to_id(MjtObjBase::mjOBJ_JOINT, &format!("stick{i}_joint")) else {
                 break;
             };
             stick_qpos.push(qposadr[j] as usize);
@@ -228,13 +227,7 @@ impl Physics {
         unsafe {
             let m = self.data.model().ffi() as *const _;
             let d = self.data.ffi() as *const _;
-            mj_jacSite(
-                m,
-                d,
-                self.jacp.as_mut_ptr(),
-                self.jacr.as_mut_ptr(),
-                site as i32,
-            );
+            mj_jacSite(m, d, self.jacp.as_mut_ptr(), self.jacr.as_mut_ptr(), site as i32);
             mj_fullM(m, d, self.mfull.as_mut_ptr());
         }
         let dof = self.ids.arm_dof;
@@ -257,15 +250,7 @@ impl Physics {
         let bias = JointVec::from_fn(|i, _| bias[dof[i]]);
         let sp = self.data.site_xpos()[site];
         let sm = self.data.site_xmat()[site];
-        ArmState {
-            q,
-            qd,
-            mass,
-            jac,
-            bias,
-            site_pos: Vector3::from(sp),
-            site_rot: mat_from_row_major(&sm),
-        }
+        ArmState { q, qd, mass, jac, bias, site_pos: Vector3::from(sp), site_rot: mat_from_row_major(&sm) }
     }
 
     fn check_divergence(&self) -> Result<(), Divergence> {
@@ -396,15 +381,7 @@ impl Physics {
 }
 
 fn warning_name(i: usize) -> &'static str {
-    const NAMES: [&str; 8] = [
-        "INERTIA",
-        "CONTACTFULL",
-        "CNSTRFULL",
-        "VGEOMFULL",
-        "BADQPOS",
-        "BADQVEL",
-        "BADQACC",
-        "BADCTRL",
-    ];
+    const NAMES: [&str; 8] =
+        ["INERTIA", "CONTACTFULL", "CNSTRFULL", "VGEOMFULL", "BADQPOS", "BADQVEL", "BADQACC", "BADCTRL"];
     NAMES.get(i).copied().unwrap_or("UNKNOWN")
 }

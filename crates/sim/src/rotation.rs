@@ -9,9 +9,7 @@ pub fn axis_angle_to_matrix(v: &Vector3<f64>) -> Matrix3<f64> {
         return Matrix3::identity();
     }
     let axis = Unit::new_unchecked(v / angle);
-    *UnitQuaternion::from_axis_angle(&axis, angle)
-        .to_rotation_matrix()
-        .matrix()
+    *UnitQuaternion::from_axis_angle(&axis, angle).to_rotation_matrix().matrix()
 }
 
 /// Orientation error as robosuite computes it: ½ Σᵢ (cᵢ × dᵢ) over the columns of the current

@@ -75,8 +75,7 @@ fn zero_action_holds_the_hand_still() {
     for _ in 0..100 {
         p.control_step(&[0.0; 6], 0.0).unwrap();
         let e = p.eef_pos();
-        let d = ((e[0] - start[0]).powi(2) + (e[1] - start[1]).powi(2) + (e[2] - start[2]).powi(2))
-            .sqrt();
+        let d = ((e[0] - start[0]).powi(2) + (e[1] - start[1]).powi(2) + (e[2] - start[2]).powi(2)).sqrt();
         worst = worst.max(d);
     }
     eprintln!("max drift {worst:.6} m");

@@ -13,7 +13,10 @@ fn every_variant_compiles_and_steps_cleanly() {
         assert_eq!(p.sticks(), n);
         let z = TABLE_TOP_Z + STICK_RADIUS;
         let sticks: Vec<Pose> = (0..n)
-            .map(|i| Pose { pos: [0.0, -0.3 + 0.6 * (i as f64 + 0.5) / n as f64, z], quat: yaw_quat(0.05 * i as f64) })
+            .map(|i| Pose {
+                pos: [0.0, -0.3 + 0.6 * (i as f64 + 0.5) / n as f64, z],
+                quat: yaw_quat(0.05 * i as f64),
+            })
             .collect();
         p.reset(HOME_QPOS, &sticks, &sticks);
         // 1,000 physics steps = 40 control steps of 25 substeps.

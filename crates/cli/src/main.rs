@@ -1,0 +1,101 @@
+//! `wiresort`: simulate the wire-sorting task, benchmark it, and (in later stages) collect
+//! demonstrations, train policies and evaluate them. Thin: parses arguments, loads configs and
+//! calls the library crates.
+
+mod commands;
+mod table;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand};
+use wiresort_env::EnvConfig;
+
+/// Train robot arms to sort wire-like objects: MuJoCo Panda + sticks, scripted expert,
+/// behaviour cloning and residual RL.
+#[derive(Parser, Debug)]
+#[command(name = "wiresort", version, about, long_about = None, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Inspect the environment or run an action sequence through it.
+    #[command(subcommand)]
+    Env(EnvCommand),
+    /// Measure throughput.
+    #[command(subcommand)]
+    Bench(BenchCommand),
+    /// The quick-start job: reset the env, run a scripted pick of stick 0, print what happened
+    /// and an environment benchmark.
+    Demo(commands::demo::DemoArgs),
+}
+
+#[derive(Subcommand, Debug)]
+enum EnvCommand {
+    /// Print observation/action dimensions and the observation index map.
+    Info(commands::env::InfoArgs),
+    /// Apply an action sequence (CSV or NPY, one 7-D action per row) from one reset and write
+    /// the observations (CSV or NPY; row 0 after reset, row k after action k−1).
+    Rollout(commands::env::RolloutArgs),
+}
+
+#[derive(Subcommand, Debug)]
+enum BenchCommand {
+    /// Control steps per second with random actions (per wall second and per CPU second).
+    Env(commands::bench::BenchEnvArgs),
+}
+
+/// Options that select the task configuration (shared by the commands that build an env).
+#[derive(Args, Debug, Clone)]
+pub struct TaskArgs {
+    /// Number of sticks (1..=8). Overrides the config file's value.
+    #[arg(long)]
+    pub sticks: Option<usize>,
+    /// Task configuration as JSON (fields of `EnvConfig`; unknown keys are errors).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+}
+
+impl TaskArgs {
+    /// The resolved, validated configuration.
+    pub fn load(&self) -> Result<EnvConfig> {
+        let mut cfg = match &self.config {
+            Some(path) => {
+                let text = std::fs::read_to_string(path)
+                    .with_context(|| format!("cannot read config {}", path.display()))?;
+                EnvConfig::from_json(&text).with_context(|| format!("invalid config {}", path.display()))?
+            }
+            None => EnvConfig::default(),
+        };
+        if let Some(n) = self.sticks {
+            cfg.sticks = n;
+            cfg.init_regions = None;
+            cfg.goal_regions = None;
+        }
+        cfg.validate()?;
+        Ok(cfg)
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Env(EnvCommand::Info(a)) => commands::env::info(&a),
+        Command::Env(EnvCommand::Rollout(a)) => commands::env::rollout(&a),
+        Command::Bench(BenchCommand::Env(a)) => commands::bench::env(&a),
+        Command::Demo(a) => commands::demo::run(&a),
+    }
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

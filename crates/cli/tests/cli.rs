@@ -1,0 +1,142 @@
+//! End-to-end tests of the `wiresort` binary in isolated temporary directories.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn wiresort(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_wiresort")).args(args).output().expect("runs the binary")
+}
+
+fn stdout_json(out: &Output) -> serde_json::Value {
+    assert!(out.status.success(), "stderr: {}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("JSON on stdout")
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("wiresort-cli-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn env_info_json_reports_dims_and_index_map() {
+    let v = stdout_json(&wiresort(&["env", "info", "--sticks", "2", "--json"]));
+    assert_eq!(v["obs_dim"], 70);
+    assert_eq!(v["action_dim"], 7);
+    assert_eq!(v["index_map"]["stick1_goal"], serde_json::json!([67, 70]));
+    let v = stdout_json(&wiresort(&["env", "info", "--sticks", "1", "--json"]));
+    assert_eq!(v["obs_dim"], 60);
+}
+
+#[test]
+fn bench_env_json_has_the_contract_keys() {
+    let v =
+        stdout_json(&wiresort(&["bench", "env", "--sticks", "1", "--steps", "40", "--envs", "2", "--json"]));
+    for key in ["steps_per_second", "steps_per_cpu_second", "us_per_substep"] {
+        assert!(v[key].as_f64().unwrap() > 0.0, "{key}: {v}");
+    }
+    assert_eq!(v["steps"], 40);
+    assert_eq!(v["envs"], 2);
+}
+
+#[test]
+fn rollout_writes_observations_with_a_named_header() {
+    let dir = temp_dir("rollout");
+    let actions = dir.join("a.csv");
+    let mut text = String::from("dx,dy,dz,droll,dpitch,dyaw,grip\n");
+    for _ in 0..10 {
+        text.push_str("1,0,0,0,0,0,0\n");
+    }
+    std::fs::write(&actions, text).unwrap();
+    for ext in ["csv", "npy"] {
+        let out = dir.join(format!("obs.{ext}"));
+        let o = wiresort(&[
+            "env",
+            "rollout",
+            "--sticks",
+            "1",
+            "--seed",
+            "0",
+            "--no-init-noise",
+            "--actions",
+            actions.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(out.exists());
+    }
+    let csv = std::fs::read_to_string(dir.join("obs.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header.len(), 60);
+    let x = header.iter().position(|h| *h == "eef_pos[0]").unwrap();
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    assert_eq!(rows.len(), 11);
+    let dx = rows[10][x] - rows[0][x];
+    assert!((0.10..=0.12).contains(&dx), "+1 on x for 10 steps moved {dx} m");
+    let cols: Vec<String> =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("obs.columns.json")).unwrap()).unwrap();
+    assert_eq!(cols.len(), 60);
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn bad_input_gives_clear_errors() {
+    let dir = temp_dir("bad");
+    let cfg = dir.join("cfg.json");
+    std::fs::write(&cfg, r#"{"sticks": 2, "horizn": 5}"#).unwrap();
+    let o = wiresort(&["env", "info", "--config", cfg.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("horizn") && err.contains("cfg.json"), "{err}");
+
+    let o = wiresort(&["env", "info", "--sticks", "0"]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("`sticks`"));
+
+    let actions = dir.join("nan.csv");
+    std::fs::write(&actions, "0,0,0,0,0,0,0\n0,0,nan,0,0,0,0\n").unwrap();
+    let o = wiresort(&[
+        "env",
+        "rollout",
+        "--actions",
+        actions.to_str().unwrap(),
+        "--out",
+        dir.join("o.csv").to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("dz") && err.contains("finite"), "{err}");
+    assert!(!dir.join("o.csv").exists(), "no partial output");
+
+    let o = wiresort(&[
+        "env",
+        "rollout",
+        "--actions",
+        dir.join("missing.csv").to_str().unwrap(),
+        "--out",
+        "x.csv",
+    ]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("missing.csv"));
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn help_explains_every_subcommand() {
+    let o = wiresort(&["--help"]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    for cmd in ["env", "bench", "demo"] {
+        assert!(text.contains(cmd), "{text}");
+    }
+    let o = wiresort(&["env", "rollout", "--help"]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("--no-init-noise"));
+}
+
+#[test]
+fn demo_runs_and_lifts_the_stick() {
+    let o = wiresort(&["demo", "--bench-steps", "20"]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(text.contains("grasp held"), "{text}");
+    assert!(text.contains("steps/CPU-s"), "{text}");
+}

@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# The test command of the README and CI: setup (without the release build), format check,
+# clippy with warnings as errors, then the whole test suite.
+set -euo pipefail
+ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$ROOT"
+WIRESORT_SKIP_BUILD=1 bash scripts/setup.sh
+echo "[test] cargo fmt --check"
+cargo fmt --all --check
+echo "[test] cargo clippy --all-targets -- -D warnings"
+cargo clippy --workspace --all-targets --locked -- -D warnings
+echo "[test] cargo test"
+cargo test --workspace --locked
