@@ -73,7 +73,7 @@ fn vec_env_equals_envs_stepped_one_by_one_with_auto_reset() {
         batched.push(out.iter().map(|s| s.reset_obs.clone().unwrap_or_else(|| s.step.obs.clone())).collect());
         batched_rewards.push(out.iter().map(|s| s.step.reward).collect::<Vec<_>>());
     }
-    assert_eq!(venv.episodes(), &[2, 2, 2], "horizon 25 over 60 steps resets twice");
+    assert_eq!(venv.episodes(), vec![2, 2, 2], "horizon 25 over 60 steps resets twice");
 
     for i in 0..k {
         let mut env = WireSortEnv::new(cfg.clone()).unwrap();

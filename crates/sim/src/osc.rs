@@ -136,19 +136,22 @@ impl OscPose {
         let force = cfg.kp * e_p - kd * v;
         let torque = cfg.kp * e_w - kd * w;
 
-        let m_inv = invert_spd(&state.mass);
-        let lambda_pos = pinv3(&(jp * m_inv * jp.transpose()));
-        let lambda_ori = pinv3(&(jr * m_inv * jr.transpose()));
-        let lambda_full = pinv6(&(state.jac * m_inv * state.jac.transpose()));
+        // A = M⁻¹Jᵀ (7×6) once; J M⁻¹ Jᵀ = J·A, whose diagonal 3×3 blocks are Jₚ M⁻¹ Jₚᵀ and
+        // Jᵣ M⁻¹ Jᵣᵀ.
+        let a = solve_spd(&state.mass, &state.jac.transpose());
+        let jmj = state.jac * a;
+        let lambda_pos = pinv3(&jmj.fixed_view::<3, 3>(0, 0).into_owned());
+        let lambda_ori = pinv3(&jmj.fixed_view::<3, 3>(3, 3).into_owned());
+        let lambda_full = pinv6(&jmj);
 
         let mut tau =
             jp.transpose() * (lambda_pos * force) + jr.transpose() * (lambda_ori * torque) + state.bias;
 
-        let jbar = m_inv * state.jac.transpose() * lambda_full;
-        let nullspace = JointMat::identity() - jbar * state.jac;
+        // Null-space posture torque Nᵀ·p with N = I − A Λ J, without forming N:
+        // Nᵀ p = p − Jᵀ (Λ (Aᵀ p)).
         let kv = 2.0 * cfg.nullspace_kp.sqrt();
         let posture = state.mass * (cfg.nullspace_kp * (self.home - state.q) - kv * state.qd);
-        tau += nullspace.transpose() * posture;
+        tau += posture - state.jac.transpose() * (lambda_full * (a.transpose() * posture));
 
         let mut out = [0.0; ARM_DOF];
         for (i, o) in out.iter_mut().enumerate() {
@@ -159,11 +162,12 @@ impl OscPose {
     }
 }
 
-/// Inverse of a symmetric positive-definite matrix (Cholesky; SVD pseudo-inverse as fallback).
-fn invert_spd(m: &JointMat) -> JointMat {
+/// `M⁻¹·B` for the symmetric positive-definite mass matrix (Cholesky; SVD pseudo-inverse as a
+/// fallback for a degenerate matrix).
+fn solve_spd(m: &JointMat, b: &SMatrix<f64, ARM_DOF, 6>) -> SMatrix<f64, ARM_DOF, 6> {
     match m.cholesky() {
-        Some(c) => c.inverse(),
-        None => m.pseudo_inverse(1e-12).unwrap_or_else(|_| JointMat::zeros()),
+        Some(c) => c.solve(b),
+        None => m.pseudo_inverse(1e-12).unwrap_or_else(|_| JointMat::zeros()) * b,
     }
 }
 
