@@ -58,7 +58,11 @@ pub fn goal_body(i: usize) -> String {
 pub fn scene_xml(spec: SceneSpec) -> String {
     let mut x = String::with_capacity(16 * 1024);
     x.push_str(HEADER);
-    x.push_str(ARM);
+    x.push_str(ARM_HEAD);
+    for finger in 1..=2 {
+        push_finger(&mut x, finger);
+    }
+    x.push_str(ARM_TAIL);
     for i in 0..spec.sticks {
         let [r, g, b] = STICK_COLOURS[i % MAX_STICKS];
         let half = STICK_LENGTH / 2.0 - STICK_RADIUS;
@@ -83,6 +87,31 @@ pub fn scene_xml(spec: SceneSpec) -> String {
     }
     x.push_str(FOOTER);
     x
+}
+
+/// One finger: finger 1 (`leftfinger`) slides on [0, 0.04] along +y of its frame, finger 2
+/// (`rightfinger`) mirrors it on [−0.04, 0].
+fn push_finger(x: &mut String, finger: usize) {
+    let (body, range, s) =
+        if finger == 1 { ("leftfinger", "0 0.04", 1.0) } else { ("rightfinger", "-0.04 0", -1.0) };
+    let _ = write!(
+        x,
+        r#"
+                          <body name="{body}" pos="0 0 0.0524" quat="0.707107 0 0 0.707107">
+                            <inertial pos="0 0 0.05" mass="0.1" diaginertia="0.01 0.01 0.005"/>
+                            <joint name="finger_joint{finger}" type="slide" axis="0 1 0" range="{range}" armature="1" damping="100" frictionloss="1"/>
+                            <geom name="finger{finger}_collision" type="box" pos="0 {box_y} 0.02699" size="0.01049 0.0117 0.02686"
+                                  contype="0" condim="4" rgba="0.5 0.5 0.5 1"/>
+                            <body name="finger_joint{finger}_tip" pos="0 {tip_y} 0.056">
+                              <inertial pos="0 0 0" quat="0 0 0 1" mass="0.01" diaginertia="0.01 0.01 0.01"/>
+                              <geom name="finger{finger}_pad_collision" type="box" size="0.008 0.004 0.008" pos="0 {pad_y} -0.015"
+                                    quat="0 0 0 1" friction="2 0.05 0.0001" solref="0.01 0.5" rgba="0.2 0.2 0.2 1"/>
+                            </body>
+                          </body>"#,
+        box_y = s * 0.0147,
+        tip_y = s * 0.0085,
+        pad_y = -s * 0.005,
+    );
 }
 
 const HEADER: &str = r#"<mujoco model="wiresort">
@@ -117,8 +146,8 @@ const HEADER: &str = r#"<mujoco model="wiresort">
       <geom class="visual" type="cylinder" size="0.025 0.3875" pos="0.3 -0.3 -0.3875" rgba="0.5 0.5 0.5 1"/>
     </body>"#;
 
-/// Panda arm and gripper (values of robosuite 1.5.2's compiled `Lift` model).
-const ARM: &str = r#"
+/// Panda arm and gripper up to the fingers (values of robosuite 1.5.2's compiled `Lift` model).
+const ARM_HEAD: &str = r#"
     <body name="base" pos="-0.56 0 0.912">
       <geom class="visual" type="cylinder" size="0.18 0.31" pos="-0.02 0 -0.29" rgba="0.3 0.3 0.3 1"/>
       <body name="link0">
@@ -161,29 +190,10 @@ const ARM: &str = r#"
                                 rgba="0.95 0.95 0.95 1"/>
                           <body name="eef" pos="0 0 0.097">
                             <site name="grip_site" pos="0 0 0" size="0.01" rgba="1 0 0 0"/>
-                          </body>
-                          <body name="leftfinger" pos="0 0 0.0524" quat="0.707107 0 0 0.707107">
-                            <inertial pos="0 0 0.05" mass="0.1" diaginertia="0.01 0.01 0.005"/>
-                            <joint name="finger_joint1" type="slide" axis="0 1 0" range="0 0.04" armature="1" damping="100" frictionloss="1"/>
-                            <geom name="finger1_collision" type="box" pos="0 0.0147 0.02699" size="0.01049 0.0117 0.02686"
-                                  contype="0" condim="4" rgba="0.5 0.5 0.5 1"/>
-                            <body name="finger_joint1_tip" pos="0 0.0085 0.056">
-                              <inertial pos="0 0 0" quat="0 0 0 1" mass="0.01" diaginertia="0.01 0.01 0.01"/>
-                              <geom name="finger1_pad_collision" type="box" size="0.008 0.004 0.008" pos="0 -0.005 -0.015"
-                                    quat="0 0 0 1" friction="2 0.05 0.0001" solref="0.01 0.5" rgba="0.2 0.2 0.2 1"/>
-                            </body>
-                          </body>
-                          <body name="rightfinger" pos="0 0 0.0524" quat="0.707107 0 0 0.707107">
-                            <inertial pos="0 0 0.05" mass="0.1" diaginertia="0.01 0.01 0.005"/>
-                            <joint name="finger_joint2" type="slide" axis="0 1 0" range="-0.04 0" armature="1" damping="100" frictionloss="1"/>
-                            <geom name="finger2_collision" type="box" pos="0 -0.0147 0.02699" size="0.01049 0.0117 0.02686"
-                                  contype="0" condim="4" rgba="0.5 0.5 0.5 1"/>
-                            <body name="finger_joint2_tip" pos="0 -0.0085 0.056">
-                              <inertial pos="0 0 0" quat="0 0 0 1" mass="0.01" diaginertia="0.01 0.01 0.01"/>
-                              <geom name="finger2_pad_collision" type="box" size="0.008 0.004 0.008" pos="0 0.005 -0.015"
-                                    quat="0 0 0 1" friction="2 0.05 0.0001" solref="0.01 0.5" rgba="0.2 0.2 0.2 1"/>
-                            </body>
-                          </body>
+                          </body>"#;
+
+/// Closes the bodies opened by [`ARM_HEAD`].
+const ARM_TAIL: &str = r#"
                         </body>
                       </body>
                     </body>
