@@ -29,6 +29,10 @@ enum Command {
     /// Measure throughput.
     #[command(subcommand)]
     Bench(BenchCommand),
+    /// Run the scripted 8-phase expert and report its success, lengths, phase durations and
+    /// the phase tracker's agreement with its labels.
+    #[command(subcommand)]
+    Oracle(OracleCommand),
     /// The quick-start job: reset the env, run a scripted pick of stick 0, print what happened
     /// and an environment benchmark.
     Demo(commands::demo::DemoArgs),
@@ -41,6 +45,12 @@ enum EnvCommand {
     /// Apply an action sequence (CSV or NPY, one 7-D action per row) from one reset and write
     /// the observations (CSV or NPY; row 0 after reset, row k after action k−1).
     Rollout(commands::env::RolloutArgs),
+}
+
+#[derive(Subcommand, Debug)]
+enum OracleCommand {
+    /// Success rate, episode lengths, phase durations and tracker agreement over many episodes.
+    Stats(commands::oracle::StatsArgs),
 }
 
 #[derive(Subcommand, Debug)]
@@ -86,6 +96,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Env(EnvCommand::Info(a)) => commands::env::info(&a),
         Command::Env(EnvCommand::Rollout(a)) => commands::env::rollout(&a),
         Command::Bench(BenchCommand::Env(a)) => commands::bench::env(&a),
+        Command::Oracle(OracleCommand::Stats(a)) => commands::oracle::stats(&a),
         Command::Demo(a) => commands::demo::run(&a),
     }
 }

@@ -8,6 +8,9 @@
 //! - the hand and finger collision meshes are replaced by boxes fitted to the meshes' bounding
 //!   boxes (the finger boxes stop 3 mm short of the pads, so the pads do the gripping).
 //!
+//! Sticks use `condim = 6`: torsional friction keeps a held stick from spinning between the pads
+//! and rolling friction stops a stick that was knocked from rolling across the whole table.
+//!
 //! Body/joint/site names keep robosuite's names without the `robot0_`/`gripper0_right_` prefixes.
 
 use std::fmt::Write;
@@ -74,7 +77,7 @@ pub fn scene_xml(spec: SceneSpec) -> String {
     <body name="{stick}" pos="0 {park_y} {z}">
       <freejoint name="{stick}_joint"/>
       <geom name="{stick}" type="capsule" size="{STICK_RADIUS} {half}" euler="0 1.5707963267948966 0"
-            density="1000" rgba="{r} {g} {b} 1" condim="4"/>
+            density="1000" rgba="{r} {g} {b} 1" condim="6" friction="1 0.005 0.0001"/>
     </body>
     <body name="{goal}" mocap="true" pos="0 {park_y} 0">
       <geom name="{goal}" type="capsule" size="{STICK_RADIUS} {half}" euler="0 1.5707963267948966 0"

@@ -1,0 +1,148 @@
+//! `wiresort oracle stats`: run the scripted expert and report its quality.
+
+use std::time::Instant;
+
+use anyhow::Result;
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use wiresort_env::WireSortEnv;
+use wiresort_oracle::batch::run_many;
+use wiresort_oracle::{Episode, OracleConfig, OrderMode, Phase, plan};
+
+use crate::TaskArgs;
+
+/// Arguments of `oracle stats`.
+#[derive(Args, Debug)]
+pub struct StatsArgs {
+    #[command(flatten)]
+    task: TaskArgs,
+    /// Episodes to run.
+    #[arg(long, default_value_t = 200)]
+    episodes: usize,
+    /// Stick order: fixed (0, 1, ...), random (balanced permutations), paired (each reset once per order).
+    #[arg(long, value_enum, default_value_t = Order::Fixed)]
+    order: Order,
+    /// Run seed (reset seeds derive from it).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Parallel workers (0: one per core).
+    #[arg(long, default_value_t = 0)]
+    workers: usize,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Stick order on the command line.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Order {
+    /// Stick 0 first.
+    Fixed,
+    /// Balanced permutations.
+    Random,
+    /// Every reset once per permutation.
+    Paired,
+}
+
+impl From<Order> for OrderMode {
+    fn from(o: Order) -> Self {
+        match o {
+            Order::Fixed => OrderMode::Fixed,
+            Order::Random => OrderMode::Random,
+            Order::Paired => OrderMode::Paired,
+        }
+    }
+}
+
+/// A progress bar for `n` episodes showing the success rate so far.
+pub fn episode_bar(n: usize) -> ProgressBar {
+    let bar = ProgressBar::new(n as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} episodes  {msg}  [{elapsed_precise}, ETA {eta}]")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar
+}
+
+/// Runs the expert and prints success, lengths, phase durations and tracker agreement.
+pub fn stats(args: &StatsArgs) -> Result<()> {
+    let env_cfg = args.task.load()?;
+    let oracle_cfg = OracleConfig::default();
+    let mode: OrderMode = args.order.into();
+    let plans = plan(mode, env_cfg.sticks, args.seed, args.episodes);
+    let bar = episode_bar(plans.len());
+    let successes = AtomicUsize::new(0);
+    let start = Instant::now();
+    let episodes = run_many(&env_cfg, &oracle_cfg, &plans, args.workers, &|ep: &Episode| {
+        let s = successes.fetch_add(ep.success as usize, Ordering::Relaxed) + ep.success as usize;
+        bar.inc(1);
+        bar.set_message(format!("success {:.1} %", 100.0 * s as f64 / bar.position() as f64));
+    })?;
+    bar.finish_and_clear();
+    let wall = start.elapsed().as_secs_f64();
+
+    let env = WireSortEnv::new(env_cfg.clone())?;
+    let tracker_order = (mode == OrderMode::Fixed).then(|| (0..env_cfg.sticks).collect::<Vec<_>>());
+    let n = episodes.len() as f64;
+    let ok: Vec<&Episode> = episodes.iter().filter(|e| e.success).collect();
+    let lens: Vec<f64> = episodes.iter().map(|e| e.len() as f64).collect();
+    let mean = lens.iter().sum::<f64>() / n;
+    let std = (lens.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / n).sqrt();
+    let mut agree_steps = 0.0;
+    let mut total_steps = 0.0;
+    for e in &episodes {
+        let a = e.tracker_agreement(&env, &oracle_cfg, tracker_order.clone())?;
+        agree_steps += a * e.len() as f64;
+        total_steps += e.len() as f64;
+    }
+    let mut phase_mean = [0.0f64; Phase::COUNT];
+    for e in &ok {
+        for (m, d) in phase_mean.iter_mut().zip(e.phase_durations()) {
+            *m += d as f64 / ok.len().max(1) as f64;
+        }
+    }
+    let failures: Vec<(u64, Vec<usize>, String)> = episodes
+        .iter()
+        .filter(|e| !e.success)
+        .map(|e| (e.seed, e.order.clone(), e.phases.last().map_or("none", |p| p.name()).to_string()))
+        .collect();
+    let report = serde_json::json!({
+        "sticks": env_cfg.sticks,
+        "order": mode.name(),
+        "episodes": episodes.len(),
+        "success_rate": ok.len() as f64 / n,
+        "length_mean": mean,
+        "length_std": std,
+        "length_max": lens.iter().cloned().fold(0.0, f64::max),
+        "tracker_agreement": agree_steps / total_steps.max(1.0),
+        "phase_steps_mean": Phase::ALL.iter().map(|p| (p.name().to_string(), serde_json::json!(phase_mean[p.index() as usize]))).collect::<serde_json::Map<_, _>>(),
+        "failures": failures.iter().map(|(s, o, p)| serde_json::json!({"seed": s, "order": o, "last_phase": p})).collect::<Vec<_>>(),
+        "wall_seconds": wall,
+        "seed": args.seed,
+    });
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!(
+            "oracle, {} stick(s), {} order, {} episodes, seed {}: success {:.1} %, length {:.1} ± {:.1} (max {}), tracker agreement {:.2} %, {:.1} s",
+            env_cfg.sticks,
+            mode.name(),
+            episodes.len(),
+            args.seed,
+            100.0 * ok.len() as f64 / n,
+            mean,
+            std,
+            report["length_max"],
+            100.0 * agree_steps / total_steps.max(1.0),
+            wall
+        );
+        let names: Vec<String> = Phase::ALL.iter().map(|p| format!("{:>9}", p.name())).collect();
+        println!("mean steps per phase (successful episodes):\n{}", names.join(""));
+        println!("{}", phase_mean.iter().map(|m| format!("{m:>9.1}")).collect::<String>());
+        for (s, o, p) in failures.iter().take(10) {
+            println!("  failed: seed {s} order {o:?} last phase {p}");
+        }
+    }
+    Ok(())
+}

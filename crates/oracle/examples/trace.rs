@@ -1,0 +1,46 @@
+//! Prints a per-step trace of one expert episode (debugging aid):
+//! `cargo run --release -p wiresort-oracle --example trace -- STICKS SEED [ORDER...]`.
+
+use wiresort_env::{EnvConfig, WireSortEnv};
+use wiresort_oracle::{Expert, OracleConfig, TaskView};
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let sticks: usize = args.first().and_then(|s| s.parse().ok()).unwrap_or(1);
+    let seed: u64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(0);
+    let order: Vec<usize> = if args.len() > 2 {
+        args[2..].iter().filter_map(|s| s.parse().ok()).collect()
+    } else {
+        (0..sticks).collect()
+    };
+    let mut env = WireSortEnv::new(EnvConfig::for_sticks(sticks)).expect("env");
+    env.reset(seed).expect("reset");
+    let mut expert = Expert::new(OracleConfig::default(), order);
+    loop {
+        let p = env.privileged();
+        let v = TaskView::from_privileged(&p);
+        let s = expert.act(&p);
+        let st = v.sticks[s.active];
+        println!(
+            "{:>3} {:<9} s{} eef ({:+.3},{:+.3},{:.3}) fh {:+.2} stick ({:+.3},{:+.3},{:.3}) yaw {:+.2} w {:.3} a [{}]",
+            env.elapsed(),
+            s.phase.name(),
+            s.active,
+            v.eef_pos[0],
+            v.eef_pos[1],
+            v.eef_pos[2],
+            v.finger_heading(),
+            st.pos[0],
+            st.pos[1],
+            st.pos[2],
+            st.yaw,
+            v.gripper_width,
+            s.action.0.iter().map(|x| format!("{x:+.2}")).collect::<Vec<_>>().join(" ")
+        );
+        let out = env.step(&s.action).expect("step");
+        if out.done() {
+            println!("done: success {} after {} steps {:?}", out.success, env.elapsed(), out.info.divergence);
+            break;
+        }
+    }
+}

@@ -1,0 +1,71 @@
+//! Thresholds and gains of the expert (typed, documented, serialisable).
+
+use serde::{Deserialize, Serialize};
+
+/// Geometry thresholds of the phase machine and gains of the expert's proportional control.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OracleConfig {
+    /// Approach: grip-site height above the stick centre (m).
+    pub hover_height: f64,
+    /// Grasp: grip-site height above the stick centre (m). The pads span 11.6 mm above to
+    /// 4.4 mm below the grip site and the fingertips reach 9.3 mm below it.
+    pub grasp_height: f64,
+    /// Lift/Transport: grip-site height above the table top (m).
+    pub carry_height: f64,
+    /// Place: height of the stick's underside above the table when released (m).
+    pub place_clearance: f64,
+    /// Retreat: grip-site height above the table top to reach before the next stick (m).
+    pub retreat_height: f64,
+    /// Approach → Descend: horizontal distance grip site ↔ stick centre (m).
+    pub align_xy_tol: f64,
+    /// Approach → Descend: height error at hover (m).
+    pub hover_z_tol: f64,
+    /// Approach → Descend and Transport → Place: yaw alignment tolerance (rad).
+    pub yaw_tol: f64,
+    /// Descend → Grasp: height error (m).
+    pub descend_z_tol: f64,
+    /// Transport → Place: horizontal distance stick ↔ goal (m).
+    pub place_xy_tol: f64,
+    /// Grasp → Lift: at least this many steps with the fingers closing ...
+    pub grasp_steps: usize,
+    /// ... and a finger opening below the stick diameter plus this margin (m).
+    pub grasp_width_margin: f64,
+    /// Release → Retreat: steps with the fingers opening.
+    pub release_steps: usize,
+    /// Descend and Place give up waiting after this many steps.
+    pub phase_timeout: usize,
+    /// Position gain: action per metre of error (±1 saturates).
+    pub pos_gain: f64,
+    /// Yaw gain: action per radian of error.
+    pub yaw_gain: f64,
+    /// Gain holding the gripper axis vertical (action per radian of tilt).
+    pub tilt_gain: f64,
+    /// Attempts per stick before the expert gives up on it.
+    pub max_attempts: usize,
+}
+
+impl Default for OracleConfig {
+    fn default() -> Self {
+        Self {
+            hover_height: 0.08,
+            grasp_height: 0.002,
+            carry_height: 0.10,
+            place_clearance: 0.004,
+            retreat_height: 0.08,
+            align_xy_tol: 0.008,
+            hover_z_tol: 0.02,
+            yaw_tol: 0.05,
+            descend_z_tol: 0.004,
+            place_xy_tol: 0.008,
+            grasp_steps: 4,
+            grasp_width_margin: 0.003,
+            release_steps: 5,
+            phase_timeout: 40,
+            pos_gain: 12.0,
+            yaw_gain: 2.0,
+            tilt_gain: 2.0,
+            max_attempts: 3,
+        }
+    }
+}

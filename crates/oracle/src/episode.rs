@@ -1,0 +1,127 @@
+//! Running the expert for one episode and recording everything a dataset stores.
+
+use wiresort_env::{Action, WireSortEnv};
+
+use crate::config::OracleConfig;
+use crate::error::OracleError;
+use crate::expert::Expert;
+use crate::order::PlannedEpisode;
+use crate::phase::Phase;
+use crate::tracker::PhaseTracker;
+
+/// One recorded expert episode of `T` steps.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Episode {
+    /// Reset seed.
+    pub seed: u64,
+    /// Stick order the expert followed.
+    pub order: Vec<usize>,
+    /// Observations, `T + 1` rows of `obs_dim` (row t before action t, row T the last).
+    pub obs: Vec<Vec<f32>>,
+    /// Actions, `T` rows of 7.
+    pub actions: Vec<Action>,
+    /// Rewards, `T`.
+    pub rewards: Vec<f32>,
+    /// Episode ended after this step (terminated or truncated), `T`.
+    pub dones: Vec<bool>,
+    /// Every stick placed after this step, `T`.
+    pub successes: Vec<bool>,
+    /// Phase label of each step, `T`.
+    pub phases: Vec<Phase>,
+    /// Active stick of each step, `T`.
+    pub actives: Vec<u8>,
+    /// Simulator state before each step (`T` rows of `WireSortEnv::sim_state` length).
+    pub states: Vec<Vec<f64>>,
+    /// Whether the episode ended in success.
+    pub success: bool,
+    /// Why the episode was cut short by the physics, if it was.
+    pub divergence: Option<String>,
+}
+
+impl Episode {
+    /// Number of steps `T`.
+    pub fn len(&self) -> usize {
+        self.actions.len()
+    }
+
+    /// Whether no step was taken.
+    pub fn is_empty(&self) -> bool {
+        self.actions.is_empty()
+    }
+
+    /// Steps spent in each phase (summed over sticks).
+    pub fn phase_durations(&self) -> [usize; Phase::COUNT] {
+        let mut d = [0; Phase::COUNT];
+        for p in &self.phases {
+            d[p.index() as usize] += 1;
+        }
+        d
+    }
+
+    /// Fraction of steps on which a phase tracker fed this episode's observations agrees with
+    /// the expert's (phase, active) labels. `order`: the tracker's known order, or `None`.
+    pub fn tracker_agreement(
+        &self,
+        env: &WireSortEnv,
+        cfg: &OracleConfig,
+        order: Option<Vec<usize>>,
+    ) -> Result<f64, OracleError> {
+        let mut tracker =
+            PhaseTracker::new(cfg.clone(), env.obs_index_map().clone(), env.config().goal_yaw, order);
+        let mut agree = 0;
+        for t in 0..self.len() {
+            let (p, a) = tracker.update(&self.obs[t])?;
+            if p == self.phases[t] && a as u8 == self.actives[t] {
+                agree += 1;
+            }
+        }
+        Ok(if self.is_empty() { 1.0 } else { agree as f64 / self.len() as f64 })
+    }
+}
+
+/// Runs the expert from `plan`'s reset until the episode ends (success, horizon or divergence).
+pub fn run_expert(
+    env: &mut WireSortEnv,
+    plan: &PlannedEpisode,
+    cfg: &OracleConfig,
+) -> Result<Episode, OracleError> {
+    let n = env.config().sticks;
+    let mut sorted = plan.order.clone();
+    sorted.sort_unstable();
+    if sorted != (0..n).collect::<Vec<_>>() {
+        return Err(OracleError::BadOrder { order: plan.order.clone(), sticks: n });
+    }
+    let mut expert = Expert::new(cfg.clone(), plan.order.clone());
+    let mut ep = Episode {
+        seed: plan.seed,
+        order: plan.order.clone(),
+        obs: vec![env.reset(plan.seed)?],
+        actions: Vec::new(),
+        rewards: Vec::new(),
+        dones: Vec::new(),
+        successes: Vec::new(),
+        phases: Vec::new(),
+        actives: Vec::new(),
+        states: Vec::new(),
+        success: false,
+        divergence: None,
+    };
+    loop {
+        let step = expert.act(&env.privileged());
+        ep.states.push(env.sim_state());
+        let out = env.step(&step.action)?;
+        ep.actions.push(step.action);
+        ep.phases.push(step.phase);
+        ep.actives.push(step.active as u8);
+        ep.rewards.push(out.reward as f32);
+        let done = out.done();
+        ep.dones.push(done);
+        ep.successes.push(out.success);
+        ep.obs.push(out.obs);
+        if done {
+            ep.success = out.success;
+            ep.divergence = out.info.divergence;
+            return Ok(ep);
+        }
+    }
+}

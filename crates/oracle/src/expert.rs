@@ -1,0 +1,135 @@
+//! The scripted expert: the phase machine on privileged state plus proportional control of
+//! OSC_POSE deltas towards each phase's target.
+
+use wiresort_env::{Action, PrivilegedState};
+use wiresort_sim::mjcf::{STICK_RADIUS, TABLE_TOP_Z};
+
+use crate::config::OracleConfig;
+use std::f64::consts::PI;
+
+use wiresort_sim::rotation::wrap_half_pi;
+
+use crate::fsm::{PhaseMachine, StickOrder, wrap_pi};
+use crate::phase::Phase;
+use crate::view::TaskView;
+
+/// Gripper command: open.
+const OPEN: f32 = -1.0;
+/// Gripper command: close.
+const CLOSE: f32 = 1.0;
+
+/// One step of the expert.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExpertStep {
+    /// The action to execute.
+    pub action: Action,
+    /// Phase label of this step.
+    pub phase: Phase,
+    /// Active stick of this step.
+    pub active: usize,
+}
+
+/// The 8-phase pick-and-place expert for one episode (make a new one per episode).
+#[derive(Debug, Clone)]
+pub struct Expert {
+    fsm: PhaseMachine,
+    /// Grip-site xy where the current stick was grasped (the lift goes straight up from it).
+    grasp_xy: Option<[f64; 2]>,
+    /// Finger heading that puts the held stick at the goal yaw, chosen once per transport.
+    carry_heading: Option<f64>,
+}
+
+impl Expert {
+    /// An expert that handles the sticks in `order` (a permutation of 0..N).
+    pub fn new(cfg: OracleConfig, order: Vec<usize>) -> Self {
+        let n = order.len();
+        Self { fsm: PhaseMachine::new(cfg, StickOrder::Given(order), n), grasp_xy: None, carry_heading: None }
+    }
+
+    /// Whether every stick has been handled.
+    pub fn complete(&self) -> bool {
+        self.fsm.complete()
+    }
+
+    /// The expert's action and labels for the current privileged state.
+    pub fn act(&mut self, state: &PrivilegedState) -> ExpertStep {
+        let v = TaskView::from_privileged(state);
+        let (phase, active) = self.fsm.update(&v);
+        let action = self.control(&v, phase, active);
+        ExpertStep { action, phase, active }
+    }
+
+    /// Hand rotation (rad) that turns the held stick `s` to the goal yaw. Of the π-symmetric
+    /// options, the first step of a transport picks the one ending closest to the home heading
+    /// (the wrist stays within its range); later steps keep to that choice.
+    fn carry_turn(&mut self, v: &TaskView, s: usize) -> f64 {
+        let base = wrap_half_pi(v.goal_yaw - v.sticks[s].yaw);
+        let current = v.finger_heading();
+        let reference = *self.carry_heading.get_or_insert_with(|| {
+            let home = self.fsm.home_heading().unwrap_or(current);
+            let best = [base, base - PI, base + PI]
+                .into_iter()
+                .min_by(|a, b| {
+                    wrap_pi(current + a - home).abs().total_cmp(&wrap_pi(current + b - home).abs())
+                })
+                .unwrap_or(base);
+            current + best
+        });
+        [base, base - PI, base + PI]
+            .into_iter()
+            .min_by(|a, b| {
+                wrap_pi(current + a - reference).abs().total_cmp(&wrap_pi(current + b - reference).abs())
+            })
+            .unwrap_or(base)
+    }
+
+    fn control(&mut self, v: &TaskView, phase: Phase, s: usize) -> Action {
+        let c = self.fsm.config().clone();
+        let st = v.sticks[s];
+        let e = v.eef_pos;
+        let goal = v.goals[s];
+        if phase != Phase::Lift {
+            self.grasp_xy = None;
+        }
+        if !matches!(phase, Phase::Transport | Phase::Place) {
+            self.carry_heading = None;
+        }
+        // Offset of the grip site from the held stick's centre, kept while carrying.
+        let held = [e[0] - st.pos[0], e[1] - st.pos[1]];
+        let (target, yaw_err, grip) = match phase {
+            Phase::Approach => {
+                ([st.pos[0], st.pos[1], st.pos[2] + c.hover_height], self.fsm.grasp_yaw_error(v, s), OPEN)
+            }
+            Phase::Descend => {
+                ([st.pos[0], st.pos[1], st.pos[2] + c.grasp_height], self.fsm.grasp_yaw_error(v, s), OPEN)
+            }
+            Phase::Grasp => ([st.pos[0], st.pos[1], st.pos[2] + c.grasp_height], 0.0, CLOSE),
+            Phase::Lift => {
+                let xy = *self.grasp_xy.get_or_insert([e[0], e[1]]);
+                ([xy[0], xy[1], TABLE_TOP_Z + c.carry_height], 0.0, CLOSE)
+            }
+            Phase::Transport => (
+                [goal[0] + held[0], goal[1] + held[1], TABLE_TOP_Z + c.carry_height],
+                self.carry_turn(v, s),
+                CLOSE,
+            ),
+            Phase::Place => {
+                let z = e[2] - (st.pos[2] - (TABLE_TOP_Z + STICK_RADIUS + c.place_clearance));
+                ([goal[0] + held[0], goal[1] + held[1], z], self.carry_turn(v, s), CLOSE)
+            }
+            Phase::Release => (e, 0.0, OPEN),
+            Phase::Retreat => ([e[0], e[1], TABLE_TOP_Z + c.retreat_height + 0.01], 0.0, OPEN),
+        };
+        let tilt = v.tilt_correction();
+        let clip = |x: f64| x.clamp(-1.0, 1.0) as f32;
+        Action([
+            clip(c.pos_gain * (target[0] - e[0])),
+            clip(c.pos_gain * (target[1] - e[1])),
+            clip(c.pos_gain * (target[2] - e[2])),
+            clip(c.tilt_gain * tilt[0]),
+            clip(c.tilt_gain * tilt[1]),
+            clip(c.yaw_gain * yaw_err),
+            grip,
+        ])
+    }
+}

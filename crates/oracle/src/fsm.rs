@@ -1,0 +1,284 @@
+//! The phase machine shared by the expert and the phase tracker.
+//!
+//! Each step it reads a [`TaskView`], applies at most one transition of the active stick's
+//! pick-and-place, and returns the (phase, active stick) that labels this step. Transitions
+//! depend only on the view and on counters the machine keeps itself (steps in the phase), so the
+//! same machine fed observations instead of privileged state reproduces the expert's labels.
+
+use std::f64::consts::{FRAC_PI_2, PI};
+
+/// Wraps an angle to (−π, π].
+pub fn wrap_pi(a: f64) -> f64 {
+    let r = (a + PI).rem_euclid(2.0 * PI) - PI;
+    if r <= -PI { r + 2.0 * PI } else { r }
+}
+
+use wiresort_sim::mjcf::{STICK_RADIUS, TABLE_TOP_Z};
+use wiresort_sim::rotation::wrap_half_pi;
+
+use crate::config::OracleConfig;
+use crate::phase::Phase;
+use crate::view::TaskView;
+
+/// How the machine picks the next stick.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum StickOrder {
+    /// A known order (the expert's own, or `fixed` = 0, 1, ...).
+    Given(Vec<usize>),
+    /// Unknown order (a tracker for random/paired-order policies): while approaching, the active
+    /// stick is the unfinished one the grip site is heading to (nearest before it moves).
+    Infer,
+}
+
+fn dist_xy(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+}
+
+/// The phase machine.
+#[derive(Debug, Clone)]
+pub struct PhaseMachine {
+    cfg: OracleConfig,
+    order: StickOrder,
+    phase: Phase,
+    active: usize,
+    steps_in_phase: usize,
+    finished: Vec<bool>,
+    attempts: Vec<usize>,
+    /// Finger heading at the first step; hand turns are chosen to stay within ±π/2 of it.
+    home_heading: Option<f64>,
+    /// Grasp heading chosen at the start of the current approach (keeps the choice stable).
+    grasp_ref: Option<f64>,
+    prev_eef: Option<[f64; 3]>,
+    /// Grip-site position when the current approach began.
+    approach_origin: Option<[f64; 3]>,
+    /// Set once every stick is finished.
+    complete: bool,
+}
+
+impl PhaseMachine {
+    /// A machine for `sticks` sticks.
+    pub fn new(cfg: OracleConfig, order: StickOrder, sticks: usize) -> Self {
+        let active = match &order {
+            StickOrder::Given(o) => o.first().copied().unwrap_or(0),
+            StickOrder::Infer => 0,
+        };
+        Self {
+            cfg,
+            order,
+            phase: Phase::Approach,
+            active,
+            steps_in_phase: 0,
+            finished: vec![false; sticks],
+            attempts: vec![1; sticks],
+            home_heading: None,
+            grasp_ref: None,
+            prev_eef: None,
+            approach_origin: None,
+            complete: false,
+        }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &OracleConfig {
+        &self.cfg
+    }
+
+    /// Current phase.
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    /// Current active stick.
+    pub fn active(&self) -> usize {
+        self.active
+    }
+
+    /// Steps spent in the current phase before this one.
+    pub fn steps_in_phase(&self) -> usize {
+        self.steps_in_phase
+    }
+
+    /// Finger heading at the first step of the episode.
+    pub fn home_heading(&self) -> Option<f64> {
+        self.home_heading
+    }
+
+    /// Whether every stick has been placed (or given up on).
+    pub fn complete(&self) -> bool {
+        self.complete
+    }
+
+    /// Finger heading the hand should turn to for grasping stick `s`: across the stick axis, the
+    /// representative (modulo π) closest to the heading chosen when this approach began (at
+    /// first: closest to the home heading, which keeps the wrist within ±π/2 of home).
+    pub fn grasp_heading(&self, v: &TaskView, s: usize) -> f64 {
+        let reference = self.grasp_ref.or(self.home_heading).unwrap_or_else(|| v.finger_heading());
+        reference + wrap_half_pi(v.sticks[s].yaw + FRAC_PI_2 - reference)
+    }
+
+    /// Remaining yaw error (rad) of the grasp alignment for stick `s`.
+    pub fn grasp_yaw_error(&self, v: &TaskView, s: usize) -> f64 {
+        wrap_pi(self.grasp_heading(v, s) - v.finger_heading())
+    }
+
+    fn stick_placed(&self, v: &TaskView, s: usize) -> bool {
+        let st = &v.sticks[s];
+        let g = &v.goals[s];
+        let d = ((st.pos[0] - g[0]).powi(2) + (st.pos[1] - g[1]).powi(2) + (st.pos[2] - g[2]).powi(2)).sqrt();
+        d <= 0.03 && wrap_half_pi(st.yaw - v.goal_yaw).abs() <= 0.1745
+    }
+
+    fn next_stick(&self, v: &TaskView) -> Option<usize> {
+        match &self.order {
+            StickOrder::Given(o) => o.iter().copied().find(|&s| !self.finished[s]),
+            StickOrder::Infer => self.infer_stick(v),
+        }
+    }
+
+    /// The unfinished stick the grip site heads to: the one it is above (within 3 cm), else the
+    /// one whose direction from where the approach began best matches the way the grip site has
+    /// travelled since, else (before it has moved 1 cm) the nearest.
+    fn infer_stick(&self, v: &TaskView) -> Option<usize> {
+        let open: Vec<usize> = (0..v.sticks.len()).filter(|&s| !self.finished[s]).collect();
+        let e = v.eef_pos;
+        let dist = |s: usize| dist_xy(&e, &v.sticks[s].pos);
+        let nearest = open.iter().copied().min_by(|&a, &b| dist(a).total_cmp(&dist(b)))?;
+        if dist(nearest) < 0.03 {
+            return Some(nearest);
+        }
+        // Direction of travel since this approach began; short displacements are noise (the
+        // arm settles, the wrist turns), so below 1 cm the nearest stick is the guess.
+        let Some(p) = self.approach_origin else { return Some(nearest) };
+        let m = [e[0] - p[0], e[1] - p[1]];
+        let travelled = (m[0] * m[0] + m[1] * m[1]).sqrt();
+        if travelled < 0.01 {
+            return Some(nearest);
+        }
+        let cos = |s: usize| {
+            let q = v.sticks[s].pos;
+            let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
+            (m[0] * dx + m[1] * dy) / (travelled * (dx * dx + dy * dy).sqrt().max(1e-9))
+        };
+        open.into_iter().max_by(|&a, &b| cos(a).total_cmp(&cos(b)))
+    }
+
+    fn enter(&mut self, phase: Phase) {
+        self.phase = phase;
+        self.steps_in_phase = 0;
+        if phase == Phase::Approach {
+            self.grasp_ref = None;
+            self.approach_origin = None;
+        }
+    }
+
+    /// Reads the view of this step, applies at most one transition and returns the label.
+    pub fn update(&mut self, v: &TaskView) -> (Phase, usize) {
+        if self.home_heading.is_none() {
+            self.home_heading = Some(v.finger_heading());
+        }
+        if self.approach_origin.is_none() {
+            self.approach_origin = Some(v.eef_pos);
+        }
+        if self.complete {
+            self.prev_eef = Some(v.eef_pos);
+            return (self.phase, self.active);
+        }
+        if self.phase == Phase::Approach
+            && matches!(self.order, StickOrder::Infer)
+            && let Some(s) = self.infer_stick(v)
+            && s != self.active
+        {
+            self.active = s;
+            self.grasp_ref = None;
+        }
+        if self.grasp_ref.is_none() {
+            self.grasp_ref = Some(self.grasp_heading(v, self.active));
+        }
+        let c = &self.cfg;
+        let s = self.active;
+        let st = v.sticks[s];
+        let e = v.eef_pos;
+        let table = TABLE_TOP_Z;
+        let resting_z = table + STICK_RADIUS;
+        let next = match self.phase {
+            Phase::Approach => {
+                let aligned = dist_xy(&e, &st.pos) < c.align_xy_tol
+                    && (e[2] - (st.pos[2] + c.hover_height)).abs() < c.hover_z_tol
+                    && self.grasp_yaw_error(v, s).abs() < c.yaw_tol;
+                aligned.then_some(Phase::Descend)
+            }
+            Phase::Descend => {
+                let low = e[2] - (st.pos[2] + c.grasp_height) < c.descend_z_tol;
+                (low || self.steps_in_phase >= c.phase_timeout).then_some(Phase::Grasp)
+            }
+            Phase::Grasp => {
+                // Closed on the stick (the opening is about its diameter), or waited long enough.
+                let closed = v.gripper_width < 2.0 * STICK_RADIUS + c.grasp_width_margin;
+                let ready = self.steps_in_phase >= c.grasp_steps && closed;
+                (ready || self.steps_in_phase >= c.phase_timeout).then_some(Phase::Lift)
+            }
+            Phase::Lift => {
+                if e[2] >= table + c.carry_height - 0.01 {
+                    if st.pos[2] < resting_z + 0.03 { Some(Phase::Approach) } else { Some(Phase::Transport) }
+                } else {
+                    None
+                }
+            }
+            Phase::Transport => {
+                if st.pos[2] < resting_z + 0.01 {
+                    Some(Phase::Approach) // dropped on the way
+                } else {
+                    let over = dist_xy(&st.pos, &v.goals[s]) < c.place_xy_tol;
+                    let turned = wrap_half_pi(v.goal_yaw - st.yaw).abs() < c.yaw_tol;
+                    (over && turned).then_some(Phase::Place)
+                }
+            }
+            Phase::Place => {
+                let down = st.pos[2] - resting_z < c.place_clearance + 0.002;
+                (down || self.steps_in_phase >= c.phase_timeout).then_some(Phase::Release)
+            }
+            Phase::Release => (self.steps_in_phase >= c.release_steps).then_some(Phase::Retreat),
+            Phase::Retreat => (e[2] >= table + c.retreat_height - 0.01).then_some(Phase::Approach),
+        };
+        if let Some(p) = next {
+            let restart = p == Phase::Approach && self.phase != Phase::Retreat;
+            if restart {
+                // A failed grasp or a drop: try the same stick again, up to max_attempts.
+                self.attempts[s] += 1;
+                if self.attempts[s] > self.cfg.max_attempts {
+                    self.finished[s] = true;
+                }
+            } else if p == Phase::Approach {
+                // Retreat done: the stick is finished if it is placed, else it is tried again.
+                if self.stick_placed(v, s) {
+                    self.finished[s] = true;
+                } else {
+                    self.attempts[s] += 1;
+                    if self.attempts[s] > self.cfg.max_attempts {
+                        self.finished[s] = true;
+                    }
+                }
+            }
+            if p == Phase::Approach {
+                match self.next_stick(v) {
+                    Some(n) => {
+                        self.active = n;
+                        self.enter(Phase::Approach);
+                    }
+                    None => {
+                        self.complete = true; // stay in Retreat, holding
+                        self.steps_in_phase += 1;
+                        self.prev_eef = Some(v.eef_pos);
+                        return (self.phase, self.active);
+                    }
+                }
+            } else {
+                self.enter(p);
+            }
+        } else {
+            self.steps_in_phase += 1;
+        }
+        self.prev_eef = Some(v.eef_pos);
+        (self.phase, self.active)
+    }
+}

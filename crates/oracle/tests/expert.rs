@@ -1,0 +1,69 @@
+//! The expert solves the task, its labels follow the phase order, the tracker reproduces them,
+//! and episodes are deterministic.
+
+use wiresort_env::{EnvConfig, WireSortEnv};
+use wiresort_oracle::{OracleConfig, OrderMode, Phase, PlannedEpisode, plan, run_expert};
+
+fn episodes(sticks: usize, mode: OrderMode, n: usize) -> (WireSortEnv, Vec<wiresort_oracle::Episode>) {
+    let mut env = WireSortEnv::new(EnvConfig::for_sticks(sticks)).unwrap();
+    let eps = plan(mode, sticks, 7, n)
+        .iter()
+        .map(|p| run_expert(&mut env, p, &OracleConfig::default()).unwrap())
+        .collect();
+    (env, eps)
+}
+
+#[test]
+fn one_stick_is_solved_well_inside_the_horizon() {
+    let (_, eps) = episodes(1, OrderMode::Fixed, 6);
+    for e in &eps {
+        assert!(e.success, "seed {} failed after {} steps", e.seed, e.len());
+        assert!(e.len() < 200, "seed {}: {} steps", e.seed, e.len());
+        assert_eq!(e.obs.len(), e.len() + 1);
+        assert_eq!(e.states.len(), e.len());
+        assert!(*e.dones.last().unwrap() && e.dones[..e.len() - 1].iter().all(|d| !d));
+    }
+}
+
+#[test]
+fn two_sticks_in_both_orders_follow_the_phase_sequence() {
+    let (env, eps) = episodes(2, OrderMode::Paired, 2);
+    assert_eq!(eps[0].seed, eps[1].seed, "paired episodes share the reset");
+    for e in &eps {
+        assert!(e.success, "order {:?} failed", e.order);
+        // The active stick switches once, in the planned order, and within one stick the phase
+        // index only grows except for retries (none expected here).
+        assert_eq!(e.actives[0] as usize, e.order[0]);
+        assert_eq!(*e.actives.last().unwrap() as usize, e.order[1]);
+        for w in e.phases.windows(2).zip(e.actives.windows(2)) {
+            let ((p0, p1), (a0, a1)) = ((w.0[0], w.0[1]), (w.1[0], w.1[1]));
+            if a0 == a1 {
+                assert!(p1 >= p0, "phase went back from {} to {} on stick {a0}", p0.name(), p1.name());
+            } else {
+                assert_eq!((p0, p1), (Phase::Retreat, Phase::Approach));
+            }
+        }
+        let d = e.phase_durations();
+        assert!(d.iter().take(6).all(|&n| n > 0), "every phase up to Place occurs: {d:?}");
+        // The tracker with the known order reproduces every label; inferring the order it may
+        // only disagree while the hand starts to move.
+        let cfg = OracleConfig::default();
+        assert_eq!(e.tracker_agreement(&env, &cfg, Some(e.order.clone())).unwrap(), 1.0);
+        assert!(e.tracker_agreement(&env, &cfg, None).unwrap() > 0.95);
+    }
+}
+
+#[test]
+fn episodes_are_deterministic() {
+    let (_, a) = episodes(2, OrderMode::Fixed, 1);
+    let (_, b) = episodes(2, OrderMode::Fixed, 1);
+    assert_eq!(a, b);
+}
+
+#[test]
+fn a_bad_order_is_an_error() {
+    let mut env = WireSortEnv::new(EnvConfig::for_sticks(2)).unwrap();
+    let p = PlannedEpisode { index: 0, seed: 1, order: vec![0, 0] };
+    let e = run_expert(&mut env, &p, &OracleConfig::default()).unwrap_err();
+    assert!(e.to_string().contains("permutation"), "{e}");
+}
