@@ -5,7 +5,8 @@
 #   WIRESORT_SKIP_BUILD=1 bash scripts/setup.sh   # everything but the build
 #
 # What it does:
-#   1. installs the Debian packages the build needs, if missing (needs root or sudo);
+#   1. installs the Debian packages the build needs, if missing (needs root or sudo), and cmake
+#      >= 3.26 from PyPI into third_party/venv for the bundled HDF5 build;
 #   2. fetches the MuJoCo 3.17.0 shared library and its plugin/ folder from the `mujoco==3.17.0`
 #      PyPI wheel into third_party/mujoco/lib (git-ignored); .cargo/config.toml points the build at it
 #      and every binary carries an rpath to it, so no LD_LIBRARY_PATH is needed;
@@ -49,6 +50,12 @@ done
 if [ ! -x "$TOOLS_VENV/bin/python" ]; then
   say "creating tool venv in third_party/venv"
   python3 -m venv "$TOOLS_VENV"
+fi
+
+# cmake >= 3.26 for the bundled HDF5 (Debian 12's cmake is 3.25); .cargo/config.toml points at it.
+if ! "$TOOLS_VENV/bin/cmake" --version >/dev/null 2>&1; then
+  say "installing cmake (>= 3.26) into third_party/venv for the HDF5 build"
+  "$TOOLS_VENV/bin/pip" install -q "cmake>=3.26"
 fi
 
 # ---- 3. MuJoCo shared library from the PyPI wheel ----------------------------------------------

@@ -11,3 +11,5 @@ echo "[test] cargo clippy --all-targets -- -D warnings"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 echo "[test] cargo test"
 cargo test --workspace --locked
+echo "[test] h5py interop"
+bash tests/interop/h5py_check.sh

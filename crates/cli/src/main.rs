@@ -29,6 +29,11 @@ enum Command {
     /// Measure throughput.
     #[command(subcommand)]
     Bench(BenchCommand),
+    /// Record expert demonstrations into an HDF5 dataset (robomimic layout).
+    Collect(commands::dataset::CollectArgs),
+    /// Inspect or replay a dataset.
+    #[command(subcommand)]
+    Dataset(DatasetCommand),
     /// Run the scripted 8-phase expert and report its success, lengths, phase durations and
     /// the phase tracker's agreement with its labels.
     #[command(subcommand)]
@@ -45,6 +50,14 @@ enum EnvCommand {
     /// Apply an action sequence (CSV or NPY, one 7-D action per row) from one reset and write
     /// the observations (CSV or NPY; row 0 after reset, row k after action k−1).
     Rollout(commands::env::RolloutArgs),
+}
+
+#[derive(Subcommand, Debug)]
+enum DatasetCommand {
+    /// Demos, transitions, obs dim, success rate, order balance, phase histogram, metadata.
+    Info(commands::dataset::InfoArgs),
+    /// Replay a demo's stored states and actions and report the largest deviation.
+    Replay(commands::dataset::ReplayArgs),
 }
 
 #[derive(Subcommand, Debug)]
@@ -96,6 +109,9 @@ fn run(cli: Cli) -> Result<()> {
         Command::Env(EnvCommand::Info(a)) => commands::env::info(&a),
         Command::Env(EnvCommand::Rollout(a)) => commands::env::rollout(&a),
         Command::Bench(BenchCommand::Env(a)) => commands::bench::env(&a),
+        Command::Collect(a) => commands::dataset::run_collect(&a),
+        Command::Dataset(DatasetCommand::Info(a)) => commands::dataset::info(&a),
+        Command::Dataset(DatasetCommand::Replay(a)) => commands::dataset::run_replay(&a),
         Command::Oracle(OracleCommand::Stats(a)) => commands::oracle::stats(&a),
         Command::Demo(a) => commands::demo::run(&a),
     }

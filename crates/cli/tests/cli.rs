@@ -140,3 +140,58 @@ fn demo_runs_and_lifts_the_stick() {
     assert!(text.contains("grasp held"), "{text}");
     assert!(text.contains("steps/CPU-s"), "{text}");
 }
+
+#[test]
+fn collect_info_replay_round_trip() {
+    let dir = temp_dir("collect");
+    let out = dir.join("d.h5");
+    let o = wiresort(&[
+        "collect",
+        "--sticks",
+        "1",
+        "--episodes",
+        "2",
+        "--order",
+        "fixed",
+        "--seed",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    let v = stdout_json(&o);
+    assert_eq!(v["demos"], 2);
+    let info = stdout_json(&wiresort(&["dataset", "info", out.to_str().unwrap(), "--json"]));
+    assert_eq!(info["demos"], 2);
+    assert_eq!(info["obs_dim"], 60);
+    assert_eq!(info["success_rate"], 1.0);
+    assert_eq!(info["transitions"], v["transitions"]);
+    let r = stdout_json(&wiresort(&["dataset", "replay", out.to_str().unwrap(), "--demo", "1", "--json"]));
+    assert_eq!(r["max_obs_deviation"], 0.0);
+    let o = wiresort(&["dataset", "info", dir.join("nope.h5").to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("nope.h5: no such file"));
+    let o = wiresort(&["dataset", "replay", out.to_str().unwrap(), "--demo", "9"]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("out of range"));
+    let o = wiresort(&[
+        "collect",
+        "--sticks",
+        "2",
+        "--episodes",
+        "3",
+        "--order",
+        "paired",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("multiple of 2"));
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn oracle_stats_reports_success_and_agreement() {
+    let v = stdout_json(&wiresort(&["oracle", "stats", "--sticks", "1", "--episodes", "2", "--json"]));
+    assert_eq!(v["success_rate"], 1.0);
+    assert_eq!(v["tracker_agreement"], 1.0);
+    assert!(v["length_mean"].as_f64().unwrap() > 20.0);
+}

@@ -254,6 +254,16 @@ impl WireSortEnv {
         self.physics.state()
     }
 
+    /// Starts an episode from a state saved with [`WireSortEnv::sim_state`] (exact replay);
+    /// the episode's step counter restarts at 0.
+    pub fn restore(&mut self, state: &[f64]) -> Result<Vec<f32>, EnvError> {
+        self.physics.set_state(state)?;
+        self.t = 0;
+        self.running = true;
+        self.last_obs = self.observation();
+        Ok(self.last_obs.clone())
+    }
+
     /// The physics (read-only), e.g. for rendering.
     pub fn physics(&self) -> &Physics {
         &self.physics

@@ -23,6 +23,9 @@ pub enum SimError {
     /// An unsupported number of sticks.
     #[error("sticks = {0} is out of range: expected 1..={max}", max = crate::mjcf::MAX_STICKS)]
     StickCount(usize),
+    /// MuJoCo rejected a state vector.
+    #[error("MuJoCo rejected the state vector: {0}")]
+    State(String),
     /// A state vector of the wrong length was given to [`crate::Physics::set_state`].
     #[error("state vector has {got} values, expected {expected}")]
     StateLength {

@@ -370,9 +370,7 @@ impl Physics {
         if state.len() != n {
             return Err(SimError::StateLength { expected: n, got: state.len() });
         }
-        self.data
-            .set_state(&state[..n - 2], STATE_SPEC)
-            .map_err(|e| SimError::StateLength { expected: n, got: e.to_string().len() })?;
+        self.data.set_state(&state[..n - 2], STATE_SPEC).map_err(|e| SimError::State(e.to_string()))?;
         self.gripper = GripperCommand::from_targets([state[n - 2], state[n - 1]]);
         self.osc.clear_goal();
         self.data.forward();

@@ -1,6 +1,7 @@
 //! One module per command group.
 
 pub mod bench;
+pub mod dataset;
 pub mod demo;
 pub mod env;
 pub mod oracle;

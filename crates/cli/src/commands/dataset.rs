@@ -1,0 +1,159 @@
+//! `wiresort collect`, `wiresort dataset info`, `wiresort dataset replay`.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use anyhow::{Context, Result};
+use clap::Args;
+use wiresort_dataset::{CollectOptions, DemoFile, collect, replay, summarize};
+use wiresort_oracle::{Episode, OracleConfig};
+
+use super::oracle::{Order, episode_bar};
+use crate::TaskArgs;
+
+/// Arguments of `collect`.
+#[derive(Args, Debug)]
+pub struct CollectArgs {
+    #[command(flatten)]
+    task: TaskArgs,
+    /// Successful demos to keep (a multiple of N! with --order paired).
+    #[arg(long, default_value_t = 200)]
+    episodes: usize,
+    /// Stick order: fixed (0, 1, ...), random (balanced permutations), paired (each reset once per order).
+    #[arg(long, value_enum, default_value_t = Order::Fixed)]
+    order: Order,
+    /// Run seed: the same seed and options give a byte-identical file.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output HDF5 file (written to a temporary file, renamed when complete).
+    #[arg(long, value_name = "FILE")]
+    out: PathBuf,
+    /// Also write the failed episodes to this file.
+    #[arg(long, value_name = "PATH")]
+    save_failures: Option<PathBuf>,
+    /// Parallel workers (0: one per core); does not change the output.
+    #[arg(long, default_value_t = 0)]
+    workers: usize,
+    /// Print the report as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Arguments of `dataset info`.
+#[derive(Args, Debug)]
+pub struct InfoArgs {
+    /// Dataset file.
+    file: PathBuf,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Arguments of `dataset replay`.
+#[derive(Args, Debug)]
+pub struct ReplayArgs {
+    /// Dataset file.
+    file: PathBuf,
+    /// Demo index (`demo_<i>`).
+    #[arg(long, default_value_t = 0)]
+    demo: usize,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs the expert and writes the dataset.
+pub fn run_collect(args: &CollectArgs) -> Result<()> {
+    let env = args.task.load()?;
+    let opts = CollectOptions {
+        env,
+        oracle: OracleConfig::default(),
+        order: args.order.into(),
+        demos: args.episodes,
+        seed: args.seed,
+        workers: args.workers,
+        out: args.out.clone(),
+        failures_out: args.save_failures.clone(),
+    };
+    let bar = episode_bar(args.episodes);
+    let (done, ok) = (AtomicUsize::new(0), AtomicUsize::new(0));
+    let report = collect(&opts, &|ep: &Episode| {
+        let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+        let s = ok.fetch_add(ep.success as usize, Ordering::Relaxed) + ep.success as usize;
+        bar.set_position(s.min(args.episodes) as u64);
+        bar.set_message(format!("success {:.1} % of {d} run", 100.0 * s as f64 / d as f64));
+    })
+    .with_context(|| format!("collecting into {}", args.out.display()))?;
+    bar.finish_and_clear();
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!(
+            "wrote {} demos ({} transitions) to {} in {:.1} s; {} episodes run, {} failed{}",
+            report.demos,
+            report.transitions,
+            report.out.display(),
+            report.wall_seconds,
+            report.attempts,
+            report.failures,
+            args.save_failures.as_ref().map_or(String::new(), |p| format!(" (saved to {})", p.display()))
+        );
+    }
+    Ok(())
+}
+
+/// Prints a dataset's summary.
+pub fn info(args: &InfoArgs) -> Result<()> {
+    let f = DemoFile::open(&args.file)?;
+    let s = summarize(&f)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&s)?);
+        return Ok(());
+    }
+    println!("{}", s.path);
+    println!(
+        "  demos {}  transitions {}  obs_dim {}  sticks {}",
+        s.demos, s.transitions, s.obs_dim, s.sticks
+    );
+    println!(
+        "  success rate {:.1} %  length mean {:.1} (min {}, max {})",
+        100.0 * s.success_rate,
+        s.length_mean,
+        s.length_min,
+        s.length_max
+    );
+    println!("  masks: train {}  valid {}", s.mask_train, s.mask_valid);
+    println!(
+        "  order mode {}: {}",
+        s.order_mode,
+        s.order_balance.iter().map(|(k, v)| format!("{k} ×{v}")).collect::<Vec<_>>().join(", ")
+    );
+    println!(
+        "  phase histogram: {}",
+        s.phase_histogram.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", ")
+    );
+    println!(
+        "  seed {}  env hash {}  MuJoCo {}  oracle v{}  wiresort {}",
+        s.seed, s.env_config_hash, s.sim_version, s.oracle_version, s.wiresort_version
+    );
+    Ok(())
+}
+
+/// Replays one demo and reports the deviation.
+pub fn run_replay(args: &ReplayArgs) -> Result<()> {
+    let f = DemoFile::open(&args.file)?;
+    let r = replay(&f, args.demo)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "demo_{}: {} steps replayed, max observation deviation {:.3e}, max state deviation {:.3e}, success {}",
+            r.demo,
+            r.steps,
+            r.max_obs_deviation,
+            r.max_state_deviation,
+            if r.success_matches { "matches" } else { "differs" }
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,29 @@
+//! Reproducible HDF5 demonstration datasets in robomimic's layout.
+//!
+//! ```text
+//! /data            attrs: schema, schema_version, total, env_args, env_config_hash, seed,
+//!                         sim_version, oracle_version, order_mode, obs_index_map, wiresort_version
+//! /data/demo_<i>   attrs: num_samples, seed, order, success
+//!     obs (T, D) f32, next_obs (T, D) f32, actions (T, 7) f32, rewards (T,) f32, dones (T,) u8,
+//!     success (T,) u8, phase (T,) u8, active (T,) u8, states (T, S) f64
+//! /mask/train, /mask/valid   demo names
+//! ```
+//! See `docs/dataset.md`.
+
+pub mod collect;
+pub mod demo;
+pub mod error;
+pub mod reader;
+pub mod replay;
+pub mod schema;
+pub mod summary;
+pub mod writer;
+
+pub use collect::{CollectOptions, CollectReport, collect};
+pub use demo::Demo;
+pub use error::DatasetError;
+pub use reader::DemoFile;
+pub use replay::{ReplayReport, replay};
+pub use schema::{DatasetMeta, SCHEMA, SCHEMA_VERSION};
+pub use summary::{Summary, summarize};
+pub use writer::DemoWriter;

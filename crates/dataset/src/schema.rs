@@ -1,0 +1,42 @@
+//! Layout constants and file-level metadata (attributes of `/data`).
+
+use serde::{Deserialize, Serialize};
+use wiresort_env::{EnvConfig, ObsLayout};
+
+/// Value of the `/data.schema` attribute.
+pub const SCHEMA: &str = "wiresort-demo";
+/// Schema version this build writes and reads.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// File-level metadata, stored as attributes of `/data` (strings are JSON where structured).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DatasetMeta {
+    /// Run seed of the collection.
+    pub seed: u64,
+    /// Resolved task configuration (`env_args.env_kwargs`).
+    pub env_config: EnvConfig,
+    /// `EnvConfig::hash_hex` of it.
+    pub env_config_hash: String,
+    /// MuJoCo version the demos were simulated with.
+    pub sim_version: String,
+    /// `wiresort_oracle::ORACLE_VERSION`.
+    pub oracle_version: String,
+    /// Order mode: `fixed`, `random` or `paired`.
+    pub order_mode: String,
+    /// Observation index map.
+    pub obs_layout: ObsLayout,
+    /// Version of wiresort that wrote the file.
+    pub wiresort_version: String,
+}
+
+impl DatasetMeta {
+    /// robomimic's `env_args` attribute: `{"env_name", "type", "env_kwargs"}`.
+    pub fn env_args_json(&self) -> String {
+        serde_json::json!({
+            "env_name": "WireSort",
+            "type": "wiresort",
+            "env_kwargs": self.env_config.resolved(),
+        })
+        .to_string()
+    }
+}

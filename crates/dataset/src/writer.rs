@@ -1,0 +1,214 @@
+//! Writing a dataset: demos in a fixed order into a temporary file, renamed into place by
+//! [`DemoWriter::finish`]. Object timestamps are off everywhere, so the same demos give the same
+//! bytes. A writer dropped before `finish` removes its temporary file.
+
+use std::path::{Path, PathBuf};
+
+use hdf5::types::VarLenUnicode;
+use ndarray::{Array1, ArrayView, Dimension};
+use wiresort_env::Rng;
+
+use crate::demo::Demo;
+use crate::error::DatasetError;
+use crate::schema::{DatasetMeta, SCHEMA, SCHEMA_VERSION};
+
+/// gzip level of every array.
+const DEFLATE_LEVEL: u8 = 4;
+/// Fraction of demos in `/mask/valid`.
+pub const VALID_FRACTION: f64 = 0.1;
+
+/// Streams demos into a new dataset file.
+pub struct DemoWriter {
+    file: Option<hdf5::File>,
+    data: hdf5::Group,
+    tmp: PathBuf,
+    path: PathBuf,
+    seed: u64,
+    names: Vec<String>,
+    total: u64,
+}
+
+fn h5err(path: &Path, context: impl Into<String>) -> impl FnOnce(hdf5::Error) -> DatasetError {
+    let path = path.to_path_buf();
+    let context = context.into();
+    move |e| DatasetError::Hdf5 { path, context, message: e.to_string() }
+}
+
+fn vlen(path: &Path, s: &str) -> Result<VarLenUnicode, DatasetError> {
+    s.parse::<VarLenUnicode>().map_err(|e| DatasetError::Invalid {
+        path: path.to_path_buf(),
+        object: "string attribute".into(),
+        reason: e.to_string(),
+    })
+}
+
+/// Writes a string attribute.
+pub(crate) fn write_str_attr(
+    loc: &hdf5::Location,
+    path: &Path,
+    name: &str,
+    value: &str,
+) -> Result<(), DatasetError> {
+    let v = vlen(path, value)?;
+    loc.new_attr::<VarLenUnicode>()
+        .create(name)
+        .and_then(|a| a.write_scalar(&v))
+        .map_err(h5err(path, format!("writing attribute {name}")))
+}
+
+fn write_attr<T: hdf5::H5Type>(
+    loc: &hdf5::Location,
+    path: &Path,
+    name: &str,
+    value: &T,
+) -> Result<(), DatasetError> {
+    loc.new_attr::<T>()
+        .create(name)
+        .and_then(|a| a.write_scalar(value))
+        .map_err(h5err(path, format!("writing attribute {name}")))
+}
+
+fn write_array<'a, T: hdf5::H5Type, D: Dimension>(
+    g: &hdf5::Group,
+    path: &Path,
+    name: &str,
+    a: ArrayView<'a, T, D>,
+) -> Result<(), DatasetError> {
+    let mut b = g.new_dataset_builder();
+    if !a.is_empty() {
+        b = b.deflate(DEFLATE_LEVEL);
+    }
+    b.with_data(a).create(name).map(|_| ()).map_err(h5err(path, format!("writing dataset {name}")))
+}
+
+impl DemoWriter {
+    /// Starts a dataset at `path` (written to a temporary file beside it until `finish`).
+    pub fn create(path: &Path, meta: &DatasetMeta) -> Result<Self, DatasetError> {
+        let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        std::fs::create_dir_all(dir)
+            .map_err(|e| DatasetError::Io { path: dir.to_path_buf(), message: e.to_string() })?;
+        let name =
+            path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "dataset".into());
+        let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+        let file = hdf5::File::with_options()
+            .with_fcpl(|p| p.obj_track_times(false))
+            .create(&tmp)
+            .map_err(h5err(&tmp, "creating file"))?;
+        let data = file
+            .create_group_builder()
+            .obj_track_times(false)
+            .create("data")
+            .map_err(h5err(&tmp, "creating /data"))?;
+        let p = tmp.as_path();
+        write_str_attr(&data, p, "schema", SCHEMA)?;
+        write_attr(&data, p, "schema_version", &SCHEMA_VERSION)?;
+        write_attr(&data, p, "seed", &meta.seed)?;
+        write_str_attr(&data, p, "env_args", &meta.env_args_json())?;
+        write_str_attr(&data, p, "env_config_hash", &meta.env_config_hash)?;
+        write_str_attr(&data, p, "sim_version", &meta.sim_version)?;
+        write_str_attr(&data, p, "oracle_version", &meta.oracle_version)?;
+        write_str_attr(&data, p, "order_mode", &meta.order_mode)?;
+        write_str_attr(&data, p, "obs_index_map", &meta.obs_layout.to_json().to_string())?;
+        write_str_attr(&data, p, "wiresort_version", &meta.wiresort_version)?;
+        Ok(Self {
+            file: Some(file),
+            data,
+            tmp,
+            path: path.to_path_buf(),
+            seed: meta.seed,
+            names: Vec::new(),
+            total: 0,
+        })
+    }
+
+    /// Appends the next demo as `/data/demo_<i>`.
+    pub fn write(&mut self, demo: &Demo) -> Result<(), DatasetError> {
+        let name = format!("demo_{}", self.names.len());
+        let p = self.tmp.as_path();
+        let g = self
+            .data
+            .create_group_builder()
+            .obj_track_times(false)
+            .create(name.as_str())
+            .map_err(h5err(p, format!("creating /data/{name}")))?;
+        write_attr(&g, p, "num_samples", &(demo.len() as u64))?;
+        write_attr(&g, p, "seed", &demo.seed)?;
+        write_str_attr(&g, p, "order", &serde_json::to_string(&demo.order).unwrap_or_default())?;
+        write_attr(&g, p, "success", &(demo.success as u8))?;
+        write_array(&g, p, "obs", demo.obs.view())?;
+        write_array(&g, p, "next_obs", demo.next_obs.view())?;
+        write_array(&g, p, "actions", demo.actions.view())?;
+        write_array(&g, p, "rewards", demo.rewards.view())?;
+        write_array(&g, p, "dones", demo.dones.view())?;
+        write_array(&g, p, "success", demo.successes.view())?;
+        write_array(&g, p, "phase", demo.phase.view())?;
+        write_array(&g, p, "active", demo.active.view())?;
+        write_array(&g, p, "states", demo.states.view())?;
+        self.total += demo.len() as u64;
+        self.names.push(name);
+        Ok(())
+    }
+
+    /// Demos written so far.
+    pub fn len(&self) -> usize {
+        self.names.len()
+    }
+
+    /// Whether no demo was written yet.
+    pub fn is_empty(&self) -> bool {
+        self.names.is_empty()
+    }
+
+    /// Writes `total` and the train/valid masks (a seeded 90/10 split), closes the file and
+    /// renames it into place. Returns the final path.
+    pub fn finish(mut self) -> Result<PathBuf, DatasetError> {
+        let p = self.tmp.clone();
+        write_attr(&self.data, &p, "total", &self.total)?;
+        let file = self.file.take().expect("file is open until finish");
+        let mask = file
+            .create_group_builder()
+            .obj_track_times(false)
+            .create("mask")
+            .map_err(h5err(&p, "creating /mask"))?;
+        let (train, valid) = split(&self.names, self.seed);
+        for (key, names) in [("train", train), ("valid", valid)] {
+            let v: Array1<VarLenUnicode> = names.iter().map(|n| vlen(&p, n)).collect::<Result<_, _>>()?;
+            mask.new_dataset_builder()
+                .with_data(v.view())
+                .create(key)
+                .map_err(h5err(&p, format!("writing /mask/{key}")))?;
+        }
+        drop(mask);
+        file.close().map_err(h5err(&p, "closing"))?;
+        std::fs::rename(&self.tmp, &self.path).map_err(|e| DatasetError::Io {
+            path: self.path.clone(),
+            message: format!("rename from temporary file: {e}"),
+        })?;
+        Ok(self.path.clone())
+    }
+}
+
+impl Drop for DemoWriter {
+    fn drop(&mut self) {
+        if self.file.take().is_some() {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+}
+
+/// Seeded split of demo names: `VALID_FRACTION` (at least one when there are two or more demos)
+/// go to `valid`, both lists in file order.
+pub fn split(names: &[String], seed: u64) -> (Vec<String>, Vec<String>) {
+    let n = names.len();
+    let n_valid = if n >= 2 { ((n as f64 * VALID_FRACTION).round() as usize).max(1) } else { 0 };
+    let mut idx: Vec<usize> = (0..n).collect();
+    let mut rng = Rng::substream(seed, "split", &[]);
+    for i in (1..n).rev() {
+        let j = rng.below(i as u64 + 1) as usize;
+        idx.swap(i, j);
+    }
+    let mut valid: Vec<usize> = idx[..n_valid].to_vec();
+    valid.sort_unstable();
+    let train = (0..n).filter(|i| !valid.contains(i)).map(|i| names[i].clone()).collect();
+    (train, valid.into_iter().map(|i| names[i].clone()).collect())
+}

@@ -1,0 +1,173 @@
+//! Datasets: a tiny collection round trip, byte-identical output, exact replay, atomic writes,
+//! and a clear error for every kind of broken file (fixtures generated here).
+
+use std::path::{Path, PathBuf};
+
+use wiresort_dataset::{CollectOptions, DatasetError, DemoFile, SCHEMA_VERSION, collect, replay, summarize};
+use wiresort_env::EnvConfig;
+use wiresort_oracle::{OracleConfig, OrderMode};
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("wiresort-ds-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn tiny(out: &Path, sticks: usize, order: OrderMode, demos: usize, workers: usize) {
+    let opts = CollectOptions {
+        env: EnvConfig::for_sticks(sticks),
+        oracle: OracleConfig::default(),
+        order,
+        demos,
+        seed: 5,
+        workers,
+        out: out.to_path_buf(),
+        failures_out: None,
+    };
+    let r = collect(&opts, &|_| {}).unwrap();
+    assert_eq!(r.demos, demos);
+}
+
+#[test]
+fn collected_file_reads_back_with_the_documented_layout() {
+    let d = dir("layout");
+    let path = d.join("n1.h5");
+    tiny(&path, 1, OrderMode::Fixed, 3, 2);
+    let f = DemoFile::open(&path).unwrap();
+    assert_eq!(f.len(), 3);
+    assert_eq!(f.meta().obs_layout.dim(), 60);
+    assert_eq!(f.meta().order_mode, "fixed");
+    assert_eq!(f.meta().seed, 5);
+    let mut total = 0;
+    for i in 0..f.len() {
+        let demo = f.demo(i).unwrap();
+        let t = demo.len();
+        total += t as u64;
+        assert!(demo.success);
+        assert_eq!(demo.obs.dim(), (t, 60));
+        assert_eq!(demo.next_obs.dim(), (t, 60));
+        assert_eq!(demo.actions.dim(), (t, 7));
+        assert_eq!(demo.states.nrows(), t);
+        assert_eq!(demo.dones[t - 1], 1);
+        assert_eq!(demo.successes[t - 1], 1);
+        assert_eq!(demo.obs.row(1), demo.next_obs.row(0), "next_obs is obs shifted by one");
+        let r = replay(&f, i).unwrap();
+        assert_eq!(r.max_obs_deviation, 0.0, "replay is exact");
+        assert_eq!(r.max_state_deviation, 0.0);
+        assert!(r.success_matches);
+    }
+    assert_eq!(f.total(), total);
+    let (train, valid) = (f.mask("train").unwrap(), f.mask("valid").unwrap());
+    assert_eq!(train.len() + valid.len(), 3);
+    assert_eq!(valid.len(), 1);
+    let s = summarize(&f).unwrap();
+    assert_eq!(s.order_balance.get("[0]"), Some(&3));
+    assert!(s.phase_histogram["approach"].as_u64().unwrap() > 0);
+    std::fs::remove_dir_all(d).ok();
+}
+
+#[test]
+fn same_seed_gives_the_same_bytes_whatever_the_workers() {
+    let d = dir("bytes");
+    let (a, b) = (d.join("a.h5"), d.join("b.h5"));
+    tiny(&a, 2, OrderMode::Random, 2, 1);
+    tiny(&b, 2, OrderMode::Random, 2, 2);
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    let f = DemoFile::open(&a).unwrap();
+    let orders: Vec<Vec<usize>> = (0..2).map(|i| f.demo(i).unwrap().order).collect();
+    assert!(orders.contains(&vec![0, 1]) && orders.contains(&vec![1, 0]), "balanced: {orders:?}");
+    // Object timestamps are off (what keeps files written at other times identical): the object
+    // headers carry no modification-time message, so their creation lists report it off.
+    let h = hdf5::File::open(&a).unwrap();
+    assert!(!h.group("data").unwrap().create_plist().unwrap().obj_track_times());
+    assert!(!h.group("data/demo_0").unwrap().create_plist().unwrap().obj_track_times());
+    assert!(!h.dataset("data/demo_0/obs").unwrap().create_plist().unwrap().obj_track_times());
+    std::fs::remove_dir_all(d).ok();
+}
+
+#[test]
+fn paired_demos_share_resets() {
+    let d = dir("paired");
+    let path = d.join("p.h5");
+    tiny(&path, 2, OrderMode::Paired, 2, 2);
+    let f = DemoFile::open(&path).unwrap();
+    let (x, y) = (f.demo(0).unwrap(), f.demo(1).unwrap());
+    assert_eq!(x.seed, y.seed);
+    assert_ne!(x.order, y.order);
+    assert_eq!(x.obs.row(0), y.obs.row(0), "same reset, same first observation");
+    std::fs::remove_dir_all(d).ok();
+}
+
+fn open_err(path: &Path) -> String {
+    DemoFile::open(path).unwrap_err().to_string()
+}
+
+#[test]
+fn broken_files_give_clear_errors() {
+    let d = dir("broken");
+    let good = d.join("good.h5");
+    tiny(&good, 1, OrderMode::Fixed, 1, 1);
+
+    let missing = d.join("missing.h5");
+    assert!(matches!(DemoFile::open(&missing), Err(DatasetError::Missing { .. })));
+    assert!(open_err(&missing).contains("missing.h5"));
+
+    let text = d.join("text.h5");
+    std::fs::write(&text, "not hdf5").unwrap();
+    let e = open_err(&text);
+    assert!(e.contains("text.h5") && e.contains("not an HDF5 file"), "{e}");
+
+    let truncated = d.join("truncated.h5");
+    let bytes = std::fs::read(&good).unwrap();
+    std::fs::write(&truncated, &bytes[..bytes.len() / 2]).unwrap();
+    let e = match DemoFile::open(&truncated) {
+        Err(e) => e.to_string(),
+        Ok(f) => f.demo(0).unwrap_err().to_string(),
+    };
+    assert!(e.contains("truncated.h5"), "{e}");
+
+    // Another schema version, and not a wiresort file at all.
+    let other = d.join("other.h5");
+    std::fs::copy(&good, &other).unwrap();
+    {
+        let f = hdf5::File::open_rw(&other).unwrap();
+        let data = f.group("data").unwrap();
+        data.delete_attr("schema_version").unwrap();
+        data.new_attr::<u32>().create("schema_version").unwrap().write_scalar(&(SCHEMA_VERSION + 1)).unwrap();
+    }
+    let e = open_err(&other);
+    assert!(e.contains("schema_version 2") && e.contains("other.h5"), "{e}");
+    let foreign = d.join("foreign.h5");
+    hdf5::File::create(&foreign).unwrap().create_group("data").unwrap();
+    assert!(open_err(&foreign).contains("not a wiresort dataset"));
+
+    // A demo missing a dataset, and one with a wrong shape.
+    let holes = d.join("holes.h5");
+    std::fs::copy(&good, &holes).unwrap();
+    hdf5::File::open_rw(&holes).unwrap().group("data/demo_0").unwrap().unlink("actions").unwrap();
+    let e = DemoFile::open(&holes).unwrap().demo(0).unwrap_err().to_string();
+    assert!(e.contains("/data/demo_0/actions") && e.contains("missing"), "{e}");
+    let shape = d.join("shape.h5");
+    std::fs::copy(&good, &shape).unwrap();
+    {
+        let f = hdf5::File::open_rw(&shape).unwrap();
+        let g = f.group("data/demo_0").unwrap();
+        g.unlink("rewards").unwrap();
+        g.new_dataset::<f32>().shape(3).create("rewards").unwrap();
+    }
+    let e = DemoFile::open(&shape).unwrap().demo(0).unwrap_err().to_string();
+    assert!(e.contains("/data/demo_0/rewards") && e.contains("shape"), "{e}");
+    std::fs::remove_dir_all(d).ok();
+}
+
+#[test]
+fn an_unfinished_writer_leaves_nothing_behind() {
+    let d = dir("atomic");
+    let path = d.join("never.h5");
+    let meta = wiresort_dataset::collect::meta_for(&EnvConfig::for_sticks(1), OrderMode::Fixed, 0);
+    let w = wiresort_dataset::DemoWriter::create(&path, &meta).unwrap();
+    drop(w);
+    assert!(!path.exists());
+    assert_eq!(std::fs::read_dir(&d).unwrap().count(), 0, "temporary file removed");
+    std::fs::remove_dir_all(d).ok();
+}
