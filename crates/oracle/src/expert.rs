@@ -65,22 +65,25 @@ impl Expert {
     fn carry_turn(&mut self, v: &TaskView, s: usize) -> f64 {
         let base = wrap_half_pi(v.goal_yaw - v.sticks[s].yaw);
         let current = v.finger_heading();
-        let reference = *self.carry_heading.get_or_insert_with(|| {
-            let home = self.fsm.home_heading().unwrap_or(current);
-            let best = [base, base - PI, base + PI]
+        // The turn that brings the hand closest to `target` (an absolute heading), comparing the
+        // actual rotation rather than headings modulo 2π: the wrist cannot turn all the way round.
+        let closest = |target: f64| {
+            let rel = wrap_pi(current - target);
+            [base, base - PI, base + PI]
                 .into_iter()
-                .min_by(|a, b| {
-                    wrap_pi(current + a - home).abs().total_cmp(&wrap_pi(current + b - home).abs())
-                })
-                .unwrap_or(base);
-            current + best
-        });
-        [base, base - PI, base + PI]
-            .into_iter()
-            .min_by(|a, b| {
-                wrap_pi(current + a - reference).abs().total_cmp(&wrap_pi(current + b - reference).abs())
-            })
-            .unwrap_or(base)
+                .min_by(|a, b| (rel + a).abs().total_cmp(&(rel + b).abs()))
+                .unwrap_or(base)
+        };
+        let reference = match self.carry_heading {
+            Some(r) => r,
+            None => {
+                let home = self.fsm.home_heading().unwrap_or(current);
+                let r = current + closest(home);
+                self.carry_heading = Some(r);
+                r
+            }
+        };
+        closest(reference)
     }
 
     fn control(&mut self, v: &TaskView, phase: Phase, s: usize) -> Action {

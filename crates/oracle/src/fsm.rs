@@ -51,6 +51,8 @@ pub struct PhaseMachine {
     prev_eef: Option<[f64; 3]>,
     /// Grip-site position when the current approach began.
     approach_origin: Option<[f64; 3]>,
+    /// Finger heading when the current approach began.
+    approach_heading: Option<f64>,
     /// Set once every stick is finished.
     complete: bool,
 }
@@ -74,6 +76,7 @@ impl PhaseMachine {
             grasp_ref: None,
             prev_eef: None,
             approach_origin: None,
+            approach_heading: None,
             complete: false,
         }
     }
@@ -135,9 +138,9 @@ impl PhaseMachine {
         }
     }
 
-    /// The unfinished stick the grip site heads to: the one it is above (within 3 cm), else the
-    /// one whose direction from where the approach began best matches the way the grip site has
-    /// travelled since, else (before it has moved 1 cm) the nearest.
+    /// The unfinished stick the grip site heads to: the one it is above (within 3 cm); before it
+    /// has travelled 1 cm, the one the wrist is turning to grasp (else the nearest); after, the
+    /// one whose direction from where the approach began best matches the way it travelled.
     fn infer_stick(&self, v: &TaskView) -> Option<usize> {
         let open: Vec<usize> = (0..v.sticks.len()).filter(|&s| !self.finished[s]).collect();
         let e = v.eef_pos;
@@ -146,13 +149,19 @@ impl PhaseMachine {
         if dist(nearest) < 0.03 {
             return Some(nearest);
         }
-        // Direction of travel since this approach began; short displacements are noise (the
-        // arm settles, the wrist turns), so below 1 cm the nearest stick is the guess.
+        // Before the hand has travelled 1 cm its path says little (turning the wrist drags the
+        // grip site sideways), but the wrist turn itself does: the expert turns the fingers
+        // across the stick it chose from the first step. Score each stick by how much its grasp
+        // yaw error shrank since the approach began; after 1 cm, by the direction of travel.
         let Some(p) = self.approach_origin else { return Some(nearest) };
         let m = [e[0] - p[0], e[1] - p[1]];
         let travelled = (m[0] * m[0] + m[1] * m[1]).sqrt();
         if travelled < 0.01 {
-            return Some(nearest);
+            let Some(h0) = self.approach_heading else { return Some(nearest) };
+            let err = |s: usize, h: f64| wrap_half_pi(v.sticks[s].yaw + FRAC_PI_2 - h).abs();
+            let gain = |s: usize| err(s, h0) - err(s, v.finger_heading());
+            let best = open.iter().copied().max_by(|&a, &b| gain(a).total_cmp(&gain(b)))?;
+            return Some(if gain(best) > 0.02 { best } else { nearest });
         }
         let cos = |s: usize| {
             let q = v.sticks[s].pos;
@@ -168,6 +177,7 @@ impl PhaseMachine {
         if phase == Phase::Approach {
             self.grasp_ref = None;
             self.approach_origin = None;
+            self.approach_heading = None;
         }
     }
 
@@ -178,6 +188,7 @@ impl PhaseMachine {
         }
         if self.approach_origin.is_none() {
             self.approach_origin = Some(v.eef_pos);
+            self.approach_heading = Some(v.finger_heading());
         }
         if self.complete {
             self.prev_eef = Some(v.eef_pos);
