@@ -8,35 +8,19 @@ use clap::Args;
 use wiresort_dataset::{CollectOptions, DemoFile, collect, replay, summarize};
 use wiresort_oracle::{Episode, OracleConfig};
 
-use super::oracle::{Order, episode_bar};
-use crate::TaskArgs;
+use super::oracle::{ExpertRunArgs, episode_bar};
 
 /// Arguments of `collect`.
 #[derive(Args, Debug)]
 pub struct CollectArgs {
     #[command(flatten)]
-    task: TaskArgs,
-    /// Successful demos to keep (a multiple of N! with --order paired).
-    #[arg(long, default_value_t = 200)]
-    episodes: usize,
-    /// Stick order: fixed (0, 1, ...), random (balanced permutations), paired (each reset once per order).
-    #[arg(long, value_enum, default_value_t = Order::Fixed)]
-    order: Order,
-    /// Run seed: the same seed and options give a byte-identical file.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
+    run: ExpertRunArgs,
     /// Output HDF5 file (written to a temporary file, renamed when complete).
     #[arg(long, value_name = "FILE")]
     out: PathBuf,
     /// Also write the failed episodes to this file.
     #[arg(long, value_name = "PATH")]
     save_failures: Option<PathBuf>,
-    /// Parallel workers (0: one per core); does not change the output.
-    #[arg(long, default_value_t = 0)]
-    workers: usize,
-    /// Print the report as JSON.
-    #[arg(long)]
-    json: bool,
 }
 
 /// Arguments of `dataset info`.
@@ -64,28 +48,28 @@ pub struct ReplayArgs {
 
 /// Runs the expert and writes the dataset.
 pub fn run_collect(args: &CollectArgs) -> Result<()> {
-    let env = args.task.load()?;
+    let run = &args.run;
     let opts = CollectOptions {
-        env,
+        env: run.task.load()?,
         oracle: OracleConfig::default(),
-        order: args.order.into(),
-        demos: args.episodes,
-        seed: args.seed,
-        workers: args.workers,
+        order: run.order.into(),
+        demos: run.episodes,
+        seed: run.seed,
+        workers: run.workers,
         out: args.out.clone(),
         failures_out: args.save_failures.clone(),
     };
-    let bar = episode_bar(args.episodes);
+    let bar = episode_bar(run.episodes);
     let (done, ok) = (AtomicUsize::new(0), AtomicUsize::new(0));
     let report = collect(&opts, &|ep: &Episode| {
         let d = done.fetch_add(1, Ordering::Relaxed) + 1;
         let s = ok.fetch_add(ep.success as usize, Ordering::Relaxed) + ep.success as usize;
-        bar.set_position(s.min(args.episodes) as u64);
+        bar.set_position(s.min(run.episodes) as u64);
         bar.set_message(format!("success {:.1} % of {d} run", 100.0 * s as f64 / d as f64));
     })
     .with_context(|| format!("collecting into {}", args.out.display()))?;
     bar.finish_and_clear();
-    if args.json {
+    if run.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         println!(

@@ -12,26 +12,34 @@ use wiresort_oracle::{Episode, OracleConfig, OrderMode, Phase, plan};
 
 use crate::TaskArgs;
 
+/// Options shared by the commands that run the expert over many episodes.
+#[derive(Args, Debug)]
+pub struct ExpertRunArgs {
+    #[command(flatten)]
+    pub task: TaskArgs,
+    /// Episodes: run (`oracle stats`) or successful demos to keep (`collect`; a multiple of N!
+    /// with --order paired).
+    #[arg(long, default_value_t = 200)]
+    pub episodes: usize,
+    /// Stick order: fixed (0, 1, ...), random (balanced permutations), paired (each reset once per order).
+    #[arg(long, value_enum, default_value_t = Order::Fixed)]
+    pub order: Order,
+    /// Run seed (reset seeds derive from it; the same seed gives the same episodes).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Parallel workers (0: one per core); does not change the results.
+    #[arg(long, default_value_t = 0)]
+    pub workers: usize,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
 /// Arguments of `oracle stats`.
 #[derive(Args, Debug)]
 pub struct StatsArgs {
     #[command(flatten)]
-    task: TaskArgs,
-    /// Episodes to run.
-    #[arg(long, default_value_t = 200)]
-    episodes: usize,
-    /// Stick order: fixed (0, 1, ...), random (balanced permutations), paired (each reset once per order).
-    #[arg(long, value_enum, default_value_t = Order::Fixed)]
-    order: Order,
-    /// Run seed (reset seeds derive from it).
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// Parallel workers (0: one per core).
-    #[arg(long, default_value_t = 0)]
-    workers: usize,
-    /// Print JSON instead of a table.
-    #[arg(long)]
-    json: bool,
+    run: ExpertRunArgs,
 }
 
 /// Stick order on the command line.
@@ -67,6 +75,7 @@ pub fn episode_bar(n: usize) -> ProgressBar {
 
 /// Runs the expert and prints success, lengths, phase durations and tracker agreement.
 pub fn stats(args: &StatsArgs) -> Result<()> {
+    let args = &args.run;
     let env_cfg = args.task.load()?;
     let oracle_cfg = OracleConfig::default();
     let mode: OrderMode = args.order.into();
