@@ -7,10 +7,12 @@
 # What it does:
 #   1. installs the Debian packages the build needs, if missing (needs root or sudo), and cmake
 #      >= 3.26 from PyPI into third_party/venv for the bundled HDF5 build;
-#   2. fetches the MuJoCo 3.17.0 shared library and its plugin/ folder from the `mujoco==3.17.0`
+#   2. installs torch==2.13.0 from PyPI into third_party/venv: its libtorch backs the neural
+#      networks (tch), linked through third_party/libtorch;
+#   3. fetches the MuJoCo 3.17.0 shared library and its plugin/ folder from the `mujoco==3.17.0`
 #      PyPI wheel into third_party/mujoco/lib (git-ignored); .cargo/config.toml points the build at it
 #      and every binary carries an rpath to it, so no LD_LIBRARY_PATH is needed;
-#   3. builds the workspace in release mode (`cargo build --release --locked`).
+#   4. builds the workspace in release mode (`cargo build --release --locked`).
 set -euo pipefail
 
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -57,6 +59,15 @@ if ! "$TOOLS_VENV/bin/cmake" --version >/dev/null 2>&1; then
   say "installing cmake (>= 3.26) into third_party/venv for the HDF5 build"
   "$TOOLS_VENV/bin/pip" install -q "cmake>=3.26"
 fi
+
+# libtorch 2.13 for tch 0.26 comes from the PyPI torch wheel (CPU and CUDA kernels, ~2.7 GB with
+# its CUDA packages); third_party/libtorch points at it and .cargo/config.toml at that.
+TORCH_VERSION=2.13.0
+if ! "$TOOLS_VENV/bin/python" -c "import torch, sys; sys.exit(torch.__version__.split('+')[0] != '$TORCH_VERSION')" 2>/dev/null; then
+  say "installing torch==$TORCH_VERSION into third_party/venv (libtorch for tch; about a minute)"
+  "$TOOLS_VENV/bin/pip" install -q "torch==$TORCH_VERSION"
+fi
+ln -sfn "$("$TOOLS_VENV/bin/python" -c 'import torch, os; print(os.path.dirname(torch.__file__))')" "$ROOT/third_party/libtorch"
 
 # ---- 3. MuJoCo shared library from the PyPI wheel ----------------------------------------------
 if [ ! -f "$MJ_DIR/lib/libmujoco.so.$MUJOCO_VERSION" ] || [ ! -f "$MJ_DIR/VERSION" ] \

@@ -21,3 +21,13 @@ pub fn link_mujoco_rpath() {
         ),
     }
 }
+
+/// Emits an rpath to libtorch's `lib/` (the `LIBTORCH` directory set in `.cargo/config.toml`), for
+/// crates whose executables use tch.
+pub fn link_libtorch_rpath() {
+    println!("cargo::rerun-if-env-changed=LIBTORCH");
+    match std::env::var("LIBTORCH") {
+        Ok(dir) => println!("cargo::rustc-link-arg=-Wl,-rpath,{dir}/lib"),
+        Err(_) => println!("cargo::warning=LIBTORCH is not set; run `bash scripts/setup.sh` first"),
+    }
+}

@@ -34,6 +34,11 @@ enum Command {
     /// Inspect or replay a dataset.
     #[command(subcommand)]
     Dataset(DatasetCommand),
+    /// Train a policy from demonstrations.
+    #[command(subcommand)]
+    Train(TrainCommand),
+    /// Evaluate a trained policy (or the expert) on held-out seeds.
+    Eval(commands::learn::EvalArgs),
     /// Run the scripted 8-phase expert and report its success, lengths, phase durations and
     /// the phase tracker's agreement with its labels.
     #[command(subcommand)]
@@ -58,6 +63,12 @@ enum DatasetCommand {
     Info(commands::dataset::InfoArgs),
     /// Replay a demo's stored states and actions and report the largest deviation.
     Replay(commands::dataset::ReplayArgs),
+}
+
+#[derive(Subcommand, Debug)]
+enum TrainCommand {
+    /// MLP behaviour cloning (3×256 ReLU, tanh head, MSE, AdamW, cosine schedule).
+    Bc(commands::learn::TrainBcArgs),
 }
 
 #[derive(Subcommand, Debug)]
@@ -112,6 +123,8 @@ fn run(cli: Cli) -> Result<()> {
         Command::Collect(a) => commands::dataset::run_collect(&a),
         Command::Dataset(DatasetCommand::Info(a)) => commands::dataset::info(&a),
         Command::Dataset(DatasetCommand::Replay(a)) => commands::dataset::run_replay(&a),
+        Command::Train(TrainCommand::Bc(a)) => commands::learn::train(&a),
+        Command::Eval(a) => commands::learn::eval(&a),
         Command::Oracle(OracleCommand::Stats(a)) => commands::oracle::stats(&a),
         Command::Demo(a) => commands::demo::run(&a),
     }

@@ -195,3 +195,51 @@ fn oracle_stats_reports_success_and_agreement() {
     assert_eq!(v["tracker_agreement"], 1.0);
     assert!(v["length_mean"].as_f64().unwrap() > 20.0);
 }
+
+#[test]
+fn train_bc_then_eval_smoke() {
+    let dir = temp_dir("bc");
+    let data = dir.join("d.h5");
+    let run = dir.join("run");
+    let o = wiresort(&[
+        "collect",
+        "--sticks",
+        "1",
+        "--episodes",
+        "2",
+        "--seed",
+        "4",
+        "--out",
+        data.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = wiresort(&[
+        "train",
+        "bc",
+        "--dataset",
+        data.to_str().unwrap(),
+        "--out",
+        run.to_str().unwrap(),
+        "--epochs",
+        "1",
+        "--threads",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["model.safetensors", "checkpoint.json", "config.json", "metrics.jsonl"] {
+        assert!(run.join(f).exists(), "{f}");
+    }
+    let v =
+        stdout_json(&wiresort(&["eval", "--checkpoint", run.to_str().unwrap(), "--episodes", "2", "--json"]));
+    for key in ["success_rate", "return_mean", "return_std", "length_mean", "episodes", "seed"] {
+        assert!(!v[key].is_null(), "{key}");
+    }
+    assert_eq!(v["episodes"], 2);
+    let again =
+        stdout_json(&wiresort(&["eval", "--checkpoint", run.to_str().unwrap(), "--episodes", "2", "--json"]));
+    assert_eq!(v, again, "same seed, same numbers");
+    let o =
+        stdout_json(&wiresort(&["eval", "--policy", "oracle", "--sticks", "1", "--episodes", "2", "--json"]));
+    assert_eq!(o["success_rate"], 1.0);
+    std::fs::remove_dir_all(dir).ok();
+}

@@ -4,4 +4,5 @@ pub mod bench;
 pub mod dataset;
 pub mod demo;
 pub mod env;
+pub mod learn;
 pub mod oracle;

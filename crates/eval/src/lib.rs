@@ -1,0 +1,172 @@
+//! Evaluation on held-out seeds.
+//!
+//! Episode `i` of an evaluation with seed `s` resets with `derive_seed(s, "eval_reset", [i])`.
+//! Training data comes from the `collect_reset` substream: the two substreams hash different
+//! names, so an evaluation reset coincides with a training reset only by a 64-bit hash collision.
+//! Episodes run in parallel, one environment and one policy per worker, and the report does not
+//! depend on the number of workers.
+
+use std::collections::BTreeMap;
+
+use rayon::prelude::*;
+use serde::Serialize;
+use wiresort_env::rng::derive_seed;
+use wiresort_env::{EnvConfig, EnvError, WireSortEnv};
+use wiresort_oracle::{Expert, OracleConfig, PhaseTracker};
+use wiresort_policy::{Policy, PolicyError};
+
+/// Errors of evaluation.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum EvalError {
+    /// The environment failed.
+    #[error(transparent)]
+    Env(#[from] EnvError),
+    /// The policy failed.
+    #[error(transparent)]
+    Policy(#[from] PolicyError),
+    /// The phase tracker failed.
+    #[error(transparent)]
+    Oracle(#[from] wiresort_oracle::OracleError),
+    /// The worker pool could not start.
+    #[error("cannot start {0} evaluation workers")]
+    Pool(usize),
+}
+
+/// Who acts.
+pub enum Actor {
+    /// A learned policy (from its factory, one per worker).
+    Learned(Box<dyn Policy>),
+    /// The scripted expert with privileged state, in stick order `order`.
+    Oracle(Vec<usize>),
+}
+
+/// Reset seed of evaluation episode `i`.
+pub fn eval_seed(seed: u64, i: usize) -> u64 {
+    derive_seed(seed, "eval_reset", &[i as u64])
+}
+
+/// One evaluated episode.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EpisodeResult {
+    /// Reset seed.
+    pub seed: u64,
+    /// Success.
+    pub success: bool,
+    /// Sum of rewards.
+    pub ret: f64,
+    /// Steps.
+    pub length: usize,
+    /// Phase (per the observation-driven tracker) when a failed episode ended.
+    pub final_phase: Option<String>,
+}
+
+/// Evaluation summary (JSON keys are a contract: `success_rate`, `return_mean`, `return_std`,
+/// `length_mean`, `episodes`, `seed`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EvalReport {
+    /// Fraction of successful episodes (0–1).
+    pub success_rate: f64,
+    /// Mean return.
+    pub return_mean: f64,
+    /// Standard deviation of the return.
+    pub return_std: f64,
+    /// Mean episode length.
+    pub length_mean: f64,
+    /// Episodes.
+    pub episodes: usize,
+    /// Evaluation seed.
+    pub seed: u64,
+    /// Failed episodes by the phase they ended in.
+    pub failures_by_phase: BTreeMap<String, usize>,
+    /// Every episode.
+    pub per_episode: Vec<EpisodeResult>,
+}
+
+fn run_episode(env: &mut WireSortEnv, actor: &mut Actor, seed: u64) -> Result<EpisodeResult, EvalError> {
+    let mut obs = env.reset(seed)?;
+    let cfg = env.config().clone();
+    let mut tracker =
+        PhaseTracker::new(OracleConfig::default(), env.obs_index_map().clone(), cfg.goal_yaw, None);
+    let mut expert = match actor {
+        Actor::Oracle(order) => Some(Expert::new(OracleConfig::default(), order.clone())),
+        Actor::Learned(p) => {
+            p.reset();
+            None
+        }
+    };
+    let mut ret = 0.0;
+    loop {
+        let phase = tracker.update(&obs)?.0;
+        let action = match (&mut expert, &mut *actor) {
+            (Some(e), _) => e.act(&env.privileged()).action,
+            (None, Actor::Learned(p)) => wiresort_env::Action(p.act(&obs)?),
+            (None, Actor::Oracle(_)) => unreachable!("an oracle actor always has an expert"),
+        };
+        let step = env.step(&action)?;
+        ret += step.reward;
+        let done = step.done();
+        obs = step.obs;
+        if done {
+            return Ok(EpisodeResult {
+                seed,
+                success: step.success,
+                ret,
+                length: step.info.step,
+                final_phase: (!step.success).then(|| phase.name().to_string()),
+            });
+        }
+    }
+}
+
+/// Evaluates `episodes` episodes with actors from `make_actor` on `workers` threads (0: one per
+/// core).
+pub fn evaluate(
+    env_cfg: &EnvConfig,
+    make_actor: &(dyn Fn() -> Result<Actor, EvalError> + Sync),
+    episodes: usize,
+    seed: u64,
+    workers: usize,
+    on_done: &(dyn Fn(&EpisodeResult) + Sync),
+) -> Result<EvalReport, EvalError> {
+    env_cfg.validate().map_err(EnvError::from)?;
+    let model = wiresort_sim::compile_scene(env_cfg.sticks).map_err(EnvError::from)?;
+    let pool =
+        rayon::ThreadPoolBuilder::new().num_threads(workers).build().map_err(|_| EvalError::Pool(workers))?;
+    let results: Vec<EpisodeResult> = pool.install(|| {
+        (0..episodes)
+            .into_par_iter()
+            .map_init(
+                || -> Result<(WireSortEnv, Actor), EvalError> {
+                    Ok((WireSortEnv::with_model(env_cfg.clone(), model.clone())?, make_actor()?))
+                },
+                |state, i| {
+                    let (env, actor) = state.as_mut().map_err(|e| {
+                        EvalError::Env(EnvError::ThreadPool { threads: 0, message: e.to_string() })
+                    })?;
+                    let r = run_episode(env, actor, eval_seed(seed, i))?;
+                    on_done(&r);
+                    Ok(r)
+                },
+            )
+            .collect::<Result<Vec<_>, EvalError>>()
+    })?;
+    let n = results.len().max(1) as f64;
+    let mean = results.iter().map(|r| r.ret).sum::<f64>() / n;
+    let mut failures_by_phase = BTreeMap::new();
+    for r in &results {
+        if let Some(p) = &r.final_phase {
+            *failures_by_phase.entry(p.clone()).or_insert(0) += 1;
+        }
+    }
+    Ok(EvalReport {
+        success_rate: results.iter().filter(|r| r.success).count() as f64 / n,
+        return_mean: mean,
+        return_std: (results.iter().map(|r| (r.ret - mean).powi(2)).sum::<f64>() / n).sqrt(),
+        length_mean: results.iter().map(|r| r.length as f64).sum::<f64>() / n,
+        episodes: results.len(),
+        seed,
+        failures_by_phase,
+        per_episode: results,
+    })
+}

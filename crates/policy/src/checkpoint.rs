@@ -1,0 +1,102 @@
+//! Checkpoints: `model.safetensors` (weights) beside `checkpoint.json` (everything needed to
+//! rebuild and run the policy: network config, normalisers, condition, obs layout, dataset).
+//! Both are written to temporary files and renamed, weights first.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use wiresort_env::ObsLayout;
+
+use crate::condition::Condition;
+use crate::error::PolicyError;
+use crate::mlp::MlpConfig;
+use crate::normalizer::Normalizer;
+
+/// Weights file name.
+pub const WEIGHTS: &str = "model.safetensors";
+/// Metadata file name.
+pub const META: &str = "checkpoint.json";
+
+/// Policy family of a checkpoint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PolicyKind {
+    /// Single-step MLP behaviour cloning.
+    MlpBc,
+}
+
+/// Everything but the weights.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CheckpointMeta {
+    /// Policy family.
+    pub kind: PolicyKind,
+    /// Network shape.
+    pub mlp: MlpConfig,
+    /// Input conditioning.
+    pub condition: Condition,
+    /// Normaliser of the policy input (observation [+ context]).
+    pub input_norm: Normalizer,
+    /// Normaliser of the actions.
+    pub action_norm: Normalizer,
+    /// Observation index map the policy was trained on.
+    pub obs_layout: ObsLayout,
+    /// Goal yaw of the task (the phase tracker needs it).
+    pub goal_yaw: f64,
+    /// Stick order the phase tracker assumes (`Some` for fixed-order data, `None` to infer).
+    pub tracker_order: Option<Vec<usize>>,
+    /// Dataset the policy was trained on.
+    pub dataset: String,
+    /// FNV-1a 64 fingerprint of the dataset file's bytes.
+    pub dataset_fingerprint: String,
+    /// Epoch the weights are from.
+    pub epoch: usize,
+    /// Validation loss at that epoch.
+    pub valid_loss: f64,
+    /// Version of wiresort that wrote it.
+    pub wiresort_version: String,
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> PolicyError + '_ {
+    move |e| PolicyError::Io { path: path.to_path_buf(), message: e.to_string() }
+}
+
+/// Saves `vs` and `meta` into `dir` (created if needed), atomically per file.
+pub fn save(dir: &Path, vs: &tch::nn::VarStore, meta: &CheckpointMeta) -> Result<(), PolicyError> {
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    let weights = dir.join(WEIGHTS);
+    let tmp = dir.join(format!(".{WEIGHTS}.tmp.safetensors"));
+    vs.save(&tmp)?;
+    std::fs::rename(&tmp, &weights).map_err(io(&weights))?;
+    let json = dir.join(META);
+    let tmp = dir.join(format!(".{META}.tmp"));
+    let text = serde_json::to_string_pretty(meta).map_err(|e| PolicyError::Invalid(e.to_string()))?;
+    std::fs::write(&tmp, text).map_err(io(&tmp))?;
+    std::fs::rename(&tmp, &json).map_err(io(&json))?;
+    Ok(())
+}
+
+/// Reads `dir/checkpoint.json`.
+pub fn load_meta(dir: &Path) -> Result<CheckpointMeta, PolicyError> {
+    let path = dir.join(META);
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| PolicyError::Checkpoint { path: path.clone(), message: format!("cannot read: {e}") })?;
+    serde_json::from_str(&text)
+        .map_err(|e| PolicyError::Checkpoint { path, message: format!("invalid: {e}") })
+}
+
+/// Path of the weights file of `dir`.
+pub fn weights_path(dir: &Path) -> PathBuf {
+    dir.join(WEIGHTS)
+}
+
+/// FNV-1a 64 of a file's bytes (hex).
+pub fn fingerprint(path: &Path) -> Result<String, PolicyError> {
+    let bytes = std::fs::read(path).map_err(io(path))?;
+    let mut h: u64 = 0xCBF2_9CE4_8422_2325;
+    for b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01B3);
+    }
+    Ok(format!("{h:016x}"))
+}
