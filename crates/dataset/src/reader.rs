@@ -234,6 +234,30 @@ fn open_ds(g: &hdf5::Group, path: &Path, object: &str, name: &str) -> Result<hdf
     })
 }
 
+/// Reads `object/name`, checking its shape against `expected` (`None`: any length on that axis).
+fn read_array<T: hdf5::H5Type, D: ndarray::Dimension>(
+    g: &hdf5::Group,
+    path: &Path,
+    object: &str,
+    name: &str,
+    expected: &[Option<usize>],
+) -> Result<ndarray::Array<T, D>, DatasetError> {
+    let ds = open_ds(g, path, object, name)?;
+    let shape = ds.shape();
+    let ok =
+        shape.len() == expected.len() && shape.iter().zip(expected).all(|(s, e)| e.is_none_or(|e| *s == e));
+    let invalid = |reason: String| DatasetError::Invalid {
+        path: path.to_path_buf(),
+        object: format!("{object}/{name}"),
+        reason,
+    };
+    if !ok {
+        let want: Vec<String> = expected.iter().map(|e| e.map_or("S".into(), |v| v.to_string())).collect();
+        return Err(invalid(format!("shape {shape:?}, expected ({})", want.join(", "))));
+    }
+    ds.read::<T, D>().map_err(|e| invalid(format!("unreadable (truncated or wrong type): {e}")))
+}
+
 fn read_2d<T: hdf5::H5Type>(
     g: &hdf5::Group,
     path: &Path,
@@ -242,24 +266,7 @@ fn read_2d<T: hdf5::H5Type>(
     rows: usize,
     cols: Option<usize>,
 ) -> Result<Array2<T>, DatasetError> {
-    let ds = open_ds(g, path, object, name)?;
-    let shape = ds.shape();
-    let ok = shape.len() == 2 && shape[0] == rows && cols.is_none_or(|c| shape[1] == c);
-    if !ok {
-        return Err(DatasetError::Invalid {
-            path: path.to_path_buf(),
-            object: format!("{object}/{name}"),
-            reason: format!(
-                "shape {shape:?}, expected ({rows}, {})",
-                cols.map_or("S".into(), |c| c.to_string())
-            ),
-        });
-    }
-    ds.read_2d().map_err(|e| DatasetError::Invalid {
-        path: path.to_path_buf(),
-        object: format!("{object}/{name}"),
-        reason: format!("unreadable (truncated or wrong type): {e}"),
-    })
+    read_array(g, path, object, name, &[Some(rows), cols])
 }
 
 fn read_1d<T: hdf5::H5Type>(
@@ -269,18 +276,5 @@ fn read_1d<T: hdf5::H5Type>(
     name: &str,
     rows: usize,
 ) -> Result<Array1<T>, DatasetError> {
-    let ds = open_ds(g, path, object, name)?;
-    let shape = ds.shape();
-    if shape != [rows] {
-        return Err(DatasetError::Invalid {
-            path: path.to_path_buf(),
-            object: format!("{object}/{name}"),
-            reason: format!("shape {shape:?}, expected ({rows},)"),
-        });
-    }
-    ds.read_1d().map_err(|e| DatasetError::Invalid {
-        path: path.to_path_buf(),
-        object: format!("{object}/{name}"),
-        reason: format!("unreadable (truncated or wrong type): {e}"),
-    })
+    read_array(g, path, object, name, &[Some(rows)])
 }
