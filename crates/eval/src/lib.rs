@@ -37,8 +37,9 @@ pub enum EvalError {
 pub enum Actor {
     /// A learned policy (from its factory, one per worker).
     Learned(Box<dyn Policy>),
-    /// The scripted expert with privileged state, in stick order `order`.
-    Oracle(Vec<usize>),
+    /// The scripted expert with privileged state; episode `i` uses stick order
+    /// `orders[i % orders.len()]` (so the result does not depend on which worker runs it).
+    Oracle(Vec<Vec<usize>>),
 }
 
 /// Reset seed of evaluation episode `i`.
@@ -83,13 +84,22 @@ pub struct EvalReport {
     pub per_episode: Vec<EpisodeResult>,
 }
 
-fn run_episode(env: &mut WireSortEnv, actor: &mut Actor, seed: u64) -> Result<EpisodeResult, EvalError> {
+fn run_episode(
+    env: &mut WireSortEnv,
+    actor: &mut Actor,
+    index: usize,
+    seed: u64,
+) -> Result<EpisodeResult, EvalError> {
     let mut obs = env.reset(seed)?;
     let cfg = env.config().clone();
     let mut tracker =
         PhaseTracker::new(OracleConfig::default(), env.obs_index_map().clone(), cfg.goal_yaw, None);
     let mut expert = match actor {
-        Actor::Oracle(order) => Some(Expert::new(OracleConfig::default(), order.clone())),
+        Actor::Oracle(orders) => {
+            let order =
+                orders.get(index % orders.len().max(1)).cloned().unwrap_or_else(|| (0..cfg.sticks).collect());
+            Some(Expert::new(OracleConfig::default(), order))
+        }
         Actor::Learned(p) => {
             p.reset();
             None
@@ -144,7 +154,7 @@ pub fn evaluate(
                     let (env, actor) = state.as_mut().map_err(|e| {
                         EvalError::Env(EnvError::ThreadPool { threads: 0, message: e.to_string() })
                     })?;
-                    let r = run_episode(env, actor, eval_seed(seed, i))?;
+                    let r = run_episode(env, actor, i, eval_seed(seed, i))?;
                     on_done(&r);
                     Ok(r)
                 },

@@ -145,7 +145,6 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     tch::set_num_threads(1);
     let sticks = env_cfg.sticks;
     let order_mode: wiresort_oracle::OrderMode = args.order.into();
-    let counter = AtomicUsize::new(0);
     let make_actor = || -> Result<Actor, EvalError> {
         match &args.checkpoint {
             Some(dir) => {
@@ -153,16 +152,11 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
                 p.check_layout(&wiresort_env::ObsLayout::new(sticks))?;
                 Ok(Actor::Learned(Box::new(p)))
             }
-            None => {
-                // Random order: alternate the permutations over the workers' actors.
-                let perms = wiresort_oracle::permutations(sticks);
-                let k = if order_mode == wiresort_oracle::OrderMode::Fixed {
-                    0
-                } else {
-                    counter.fetch_add(1, Ordering::Relaxed)
-                };
-                Ok(Actor::Oracle(perms[k % perms.len()].clone()))
+            // Random/paired order: episodes cycle through the permutations.
+            None if order_mode == wiresort_oracle::OrderMode::Fixed => {
+                Ok(Actor::Oracle(vec![(0..sticks).collect()]))
             }
+            None => Ok(Actor::Oracle(wiresort_oracle::permutations(sticks))),
         }
     };
     let bar = episode_bar(args.episodes);
