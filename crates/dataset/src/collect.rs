@@ -54,7 +54,7 @@ pub struct CollectReport {
 }
 
 /// Metadata of a collection run.
-pub fn meta_for(env: &EnvConfig, order: OrderMode, seed: u64) -> DatasetMeta {
+pub fn meta_for(env: &EnvConfig, order: OrderMode, seed: u64, action_noise: f64) -> DatasetMeta {
     DatasetMeta {
         seed,
         env_config: env.resolved(),
@@ -64,6 +64,7 @@ pub fn meta_for(env: &EnvConfig, order: OrderMode, seed: u64) -> DatasetMeta {
         order_mode: order.name().to_string(),
         obs_layout: wiresort_env::ObsLayout::new(env.sticks),
         wiresort_version: env!("CARGO_PKG_VERSION").to_string(),
+        action_noise,
     }
 }
 
@@ -84,7 +85,15 @@ pub fn collect(
             reason: format!("paired order records every reset once per order: use a multiple of {k}"),
         });
     }
-    let meta = meta_for(&opts.env, opts.order, opts.seed);
+    let noise = opts.oracle.action_noise;
+    if !(noise.is_finite() && noise >= 0.0) {
+        return Err(DatasetError::Invalid {
+            path: opts.out.clone(),
+            object: "--action-noise".into(),
+            reason: format!("{noise} must be a non-negative number"),
+        });
+    }
+    let meta = meta_for(&opts.env, opts.order, opts.seed, noise);
     let mut writer = DemoWriter::create(&opts.out, &meta)?;
     let mut failed = match &opts.failures_out {
         Some(p) => Some(DemoWriter::create(p, &meta)?),

@@ -15,8 +15,11 @@ pub struct Demo {
     pub obs: Array2<f32>,
     /// `next_obs` (T, D): observation after each action.
     pub next_obs: Array2<f32>,
-    /// `actions` (T, 7).
+    /// `actions` (T, 7): the expert's actions (labels).
     pub actions: Array2<f32>,
+    /// `executed_actions` (T, 7), present only when the executed actions differ from the labels
+    /// (collection with action noise); replay uses them.
+    pub executed_actions: Option<Array2<f32>>,
     /// `rewards` (T,).
     pub rewards: Array1<f32>,
     /// `dones` (T,): 1 on the last step.
@@ -59,6 +62,10 @@ impl Demo {
             next_obs: rows(&ep.obs[1..], d),
             actions: Array2::from_shape_vec((t, 7), ep.actions.iter().flat_map(|a| a.0).collect())
                 .expect("7 per action"),
+            executed_actions: (ep.executed != ep.actions).then(|| {
+                Array2::from_shape_vec((t, 7), ep.executed.iter().flat_map(|a| a.0).collect())
+                    .expect("7 per action")
+            }),
             rewards: Array1::from(ep.rewards.clone()),
             dones: ep.dones.iter().map(|&b| b as u8).collect(),
             successes: ep.successes.iter().map(|&b| b as u8).collect(),

@@ -74,6 +74,11 @@ impl DemoFile {
             oracle_version: read_str_attr(&data, path, "/data", "oracle_version")?,
             order_mode: read_str_attr(&data, path, "/data", "order_mode")?,
             wiresort_version: read_str_attr(&data, path, "/data", "wiresort_version")?,
+            action_noise: if data.attr("action_noise").is_ok() {
+                read_attr(&data, path, "/data", "action_noise")?
+            } else {
+                0.0
+            },
             obs_layout: layout,
             env_config,
         };
@@ -166,6 +171,11 @@ impl DemoFile {
             obs: read_2d(&g, p, &object, "obs", t, Some(d))?,
             next_obs: read_2d(&g, p, &object, "next_obs", t, Some(d))?,
             actions: read_2d(&g, p, &object, "actions", t, Some(7))?,
+            executed_actions: if g.link_exists("executed_actions") {
+                Some(read_2d(&g, p, &object, "executed_actions", t, Some(7))?)
+            } else {
+                None
+            },
             rewards: read_1d(&g, p, &object, "rewards", t)?,
             dones: read_1d(&g, p, &object, "dones", t)?,
             successes: read_1d(&g, p, &object, "success", t)?,

@@ -48,7 +48,8 @@ pub fn replay(file: &DemoFile, i: usize) -> Result<ReplayReport, DatasetError> {
         for (a, b) in state.iter().zip(demo.states.row(t)) {
             max_state = max_state.max((a - b).abs());
         }
-        let action = Action::from_slice(&demo.actions.row(t).to_vec())?;
+        let executed = demo.executed_actions.as_ref().unwrap_or(&demo.actions);
+        let action = Action::from_slice(&executed.row(t).to_vec())?;
         let step = env.step(&action)?;
         for (a, b) in step.obs.iter().zip(demo.next_obs.row(t)) {
             max_obs = max_obs.max((*a as f64 - *b as f64).abs());

@@ -27,6 +27,8 @@ pub struct DatasetMeta {
     pub obs_layout: ObsLayout,
     /// Version of wiresort that wrote the file.
     pub wiresort_version: String,
+    /// Std of the noise on executed arm actions during collection (0: none).
+    pub action_noise: f64,
 }
 
 impl DatasetMeta {

@@ -110,6 +110,7 @@ impl DemoWriter {
         write_str_attr(&data, p, "order_mode", &meta.order_mode)?;
         write_str_attr(&data, p, "obs_index_map", &meta.obs_layout.to_json().to_string())?;
         write_str_attr(&data, p, "wiresort_version", &meta.wiresort_version)?;
+        write_attr(&data, p, "action_noise", &meta.action_noise)?;
         Ok(Self {
             file: Some(file),
             data,
@@ -138,6 +139,9 @@ impl DemoWriter {
         write_array(&g, p, "obs", demo.obs.view())?;
         write_array(&g, p, "next_obs", demo.next_obs.view())?;
         write_array(&g, p, "actions", demo.actions.view())?;
+        if let Some(e) = &demo.executed_actions {
+            write_array(&g, p, "executed_actions", e.view())?;
+        }
         write_array(&g, p, "rewards", demo.rewards.view())?;
         write_array(&g, p, "dones", demo.dones.view())?;
         write_array(&g, p, "success", demo.successes.view())?;

@@ -164,10 +164,38 @@ fn broken_files_give_clear_errors() {
 fn an_unfinished_writer_leaves_nothing_behind() {
     let d = dir("atomic");
     let path = d.join("never.h5");
-    let meta = wiresort_dataset::collect::meta_for(&EnvConfig::for_sticks(1), OrderMode::Fixed, 0);
+    let meta = wiresort_dataset::collect::meta_for(&EnvConfig::for_sticks(1), OrderMode::Fixed, 0, 0.0);
     let w = wiresort_dataset::DemoWriter::create(&path, &meta).unwrap();
     drop(w);
     assert!(!path.exists());
     assert_eq!(std::fs::read_dir(&d).unwrap().count(), 0, "temporary file removed");
+    std::fs::remove_dir_all(d).ok();
+}
+
+#[test]
+fn noisy_collection_keeps_expert_labels_and_replays_exactly() {
+    let d = dir("noise");
+    let path = d.join("noisy.h5");
+    let opts = CollectOptions {
+        env: EnvConfig::for_sticks(1),
+        oracle: OracleConfig { action_noise: 0.1, ..OracleConfig::default() },
+        order: OrderMode::Fixed,
+        demos: 1,
+        seed: 5,
+        workers: 1,
+        out: path.clone(),
+        failures_out: None,
+    };
+    collect(&opts, &|_| {}).unwrap();
+    let f = DemoFile::open(&path).unwrap();
+    assert_eq!(f.meta().action_noise, 0.1);
+    let demo = f.demo(0).unwrap();
+    let executed = demo.executed_actions.as_ref().expect("executed actions stored");
+    assert_ne!(executed, &demo.actions, "labels differ from what was executed");
+    assert_eq!(executed.column(6), demo.actions.column(6), "no noise on the gripper");
+    assert_eq!(replay(&f, 0).unwrap().max_state_deviation, 0.0, "replay uses the executed actions");
+    let bad =
+        CollectOptions { oracle: OracleConfig { action_noise: -1.0, ..OracleConfig::default() }, ..opts };
+    assert!(collect(&bad, &|_| {}).unwrap_err().to_string().contains("--action-noise"));
     std::fs::remove_dir_all(d).ok();
 }

@@ -43,6 +43,10 @@ pub struct OracleConfig {
     pub tilt_gain: f64,
     /// Attempts per stick before the expert gives up on it.
     pub max_attempts: usize,
+    /// Standard deviation of Gaussian noise added to the executed arm action (DART-style data
+    /// collection: the recorded label stays the expert's action, the state visits the expert's
+    /// corrections). 0 executes the expert's action.
+    pub action_noise: f64,
 }
 
 impl Default for OracleConfig {
@@ -66,6 +70,7 @@ impl Default for OracleConfig {
             yaw_gain: 2.0,
             tilt_gain: 2.0,
             max_attempts: 3,
+            action_noise: 0.0,
         }
     }
 }

@@ -18,8 +18,11 @@ pub struct Episode {
     pub order: Vec<usize>,
     /// Observations, `T + 1` rows of `obs_dim` (row t before action t, row T the last).
     pub obs: Vec<Vec<f32>>,
-    /// Actions, `T` rows of 7.
+    /// The expert's actions (the labels), `T` rows of 7.
     pub actions: Vec<Action>,
+    /// The actions executed: the labels plus `action_noise` on the arm dimensions (equal to
+    /// `actions` without noise).
+    pub executed: Vec<Action>,
     /// Rewards, `T`.
     pub rewards: Vec<f32>,
     /// Episode ended after this step (terminated or truncated), `T`.
@@ -97,6 +100,7 @@ pub fn run_expert(
         order: plan.order.clone(),
         obs: vec![env.reset(plan.seed)?],
         actions: Vec::new(),
+        executed: Vec::new(),
         rewards: Vec::new(),
         dones: Vec::new(),
         successes: Vec::new(),
@@ -106,11 +110,19 @@ pub fn run_expert(
         success: false,
         divergence: None,
     };
+    let mut noise = wiresort_env::Rng::substream(plan.seed, "action_noise", &[]);
     loop {
         let step = expert.act(&env.privileged());
         ep.states.push(env.sim_state());
-        let out = env.step(&step.action)?;
+        let mut executed = step.action;
+        if cfg.action_noise > 0.0 {
+            for v in &mut executed.0[..6] {
+                *v = (*v + (cfg.action_noise * noise.normal()) as f32).clamp(-1.0, 1.0);
+            }
+        }
+        let out = env.step(&executed)?;
         ep.actions.push(step.action);
+        ep.executed.push(executed);
         ep.phases.push(step.phase);
         ep.actives.push(step.active as u8);
         ep.rewards.push(out.reward as f32);

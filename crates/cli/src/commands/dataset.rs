@@ -21,6 +21,10 @@ pub struct CollectArgs {
     /// Also write the failed episodes to this file.
     #[arg(long, value_name = "PATH")]
     save_failures: Option<PathBuf>,
+    /// Gaussian noise (std) on the executed arm actions, DART-style: labels stay the expert's,
+    /// the demos visit its corrections; stored as `executed_actions` for replay.
+    #[arg(long, default_value_t = 0.0)]
+    action_noise: f64,
 }
 
 /// Arguments of `dataset info`.
@@ -51,7 +55,7 @@ pub fn run_collect(args: &CollectArgs) -> Result<()> {
     let run = &args.run;
     let opts = CollectOptions {
         env: run.task.load()?,
-        oracle: OracleConfig::default(),
+        oracle: OracleConfig { action_noise: args.action_noise, ..OracleConfig::default() },
         order: run.order.into(),
         demos: run.episodes,
         seed: run.seed,
