@@ -28,6 +28,9 @@ pub enum EvalError {
     /// The phase tracker failed.
     #[error(transparent)]
     Oracle(#[from] wiresort_oracle::OracleError),
+    /// A worker could not build its environment or policy.
+    #[error("cannot set up an evaluation worker: {0}")]
+    Setup(String),
     /// The worker pool could not start.
     #[error("cannot start {0} evaluation workers")]
     Pool(usize),
@@ -151,9 +154,7 @@ pub fn evaluate(
                     Ok((WireSortEnv::with_model(env_cfg.clone(), model.clone())?, make_actor()?))
                 },
                 |state, i| {
-                    let (env, actor) = state.as_mut().map_err(|e| {
-                        EvalError::Env(EnvError::ThreadPool { threads: 0, message: e.to_string() })
-                    })?;
+                    let (env, actor) = state.as_mut().map_err(|e| EvalError::Setup(e.to_string()))?;
                     let r = run_episode(env, actor, i, eval_seed(seed, i))?;
                     on_done(&r);
                     Ok(r)

@@ -216,6 +216,8 @@ pub fn train_bc(
         valid_loss: f64::INFINITY,
         wiresort_version: env!("CARGO_PKG_VERSION").to_string(),
     };
+    let lr_at =
+        |step: usize| 0.5 * cfg.lr * (1.0 + (std::f64::consts::PI * step as f64 / total_steps as f64).cos());
     let (mut best, mut best_epoch, mut step) = (f64::INFINITY, 0, 0);
     for epoch in 1..=cfg.epochs {
         let mut perm: Vec<i64> = (0..n as i64).collect();
@@ -226,8 +228,7 @@ pub fn train_bc(
         for b in 0..batches {
             let idx = Tensor::from_slice(&perm[b * cfg.batch_size..((b + 1) * cfg.batch_size).min(n)]);
             let (x, y) = (xt.index_select(0, &idx), yt.index_select(0, &idx));
-            let lr = 0.5 * cfg.lr * (1.0 + (std::f64::consts::PI * step as f64 / total_steps as f64).cos());
-            opt.set_lr(lr);
+            opt.set_lr(lr_at(step));
             let loss = net.forward(&x).mse_loss(&y, tch::Reduction::Mean);
             let value = loss.double_value(&[]);
             if !value.is_finite() {
@@ -251,7 +252,7 @@ pub fn train_bc(
             epoch,
             train_loss: sum / batches as f64,
             valid_loss: valid,
-            lr: 0.5 * cfg.lr * (1.0 + (std::f64::consts::PI * step as f64 / total_steps as f64).cos()),
+            lr: lr_at(step),
             best: is_best,
         };
         let line = serde_json::to_string(&m).map_err(|e| PolicyError::Invalid(e.to_string()))?;

@@ -298,13 +298,6 @@ impl Physics {
         self.data.xquat()[self.ids.hand_body]
     }
 
-    /// Grip-site linear velocity (m/s, world).
-    pub fn eef_vel(&mut self) -> [f64; 3] {
-        let s = self.arm_state();
-        let v = s.jac.fixed_rows::<3>(0) * s.qd;
-        [v.x, v.y, v.z]
-    }
-
     /// Arm joint positions, velocities and accelerations.
     pub fn arm_joints(&self) -> ([f64; ARM_DOF], [f64; ARM_DOF], [f64; ARM_DOF]) {
         let (qpos, qvel, qacc) = (self.data.qpos(), self.data.qvel(), self.data.qacc());
