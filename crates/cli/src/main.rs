@@ -63,12 +63,17 @@ enum DatasetCommand {
     Info(commands::dataset::InfoArgs),
     /// Replay a demo's stored states and actions and report the largest deviation.
     Replay(commands::dataset::ReplayArgs),
+    /// How often action chunks (horizon H, re-planning every E steps) cross a phase boundary.
+    Chunks(commands::dataset::ChunksArgs),
 }
 
 #[derive(Subcommand, Debug)]
 enum TrainCommand {
     /// MLP behaviour cloning (3×256 ReLU, tanh head, MSE, AdamW, cosine schedule).
     Bc(commands::learn::TrainBcArgs),
+    /// DPFM-BC: flow-matching action chunks with a conditional 1-D temporal U-Net (EMA weights,
+    /// Euler sampling; configs `hH_eE_iI`).
+    Dpfm(commands::learn::TrainDpfmArgs),
 }
 
 #[derive(Subcommand, Debug)]
@@ -81,6 +86,9 @@ enum OracleCommand {
 enum BenchCommand {
     /// Control steps per second with random actions (per wall second and per CPU second).
     Env(commands::bench::BenchEnvArgs),
+    /// Behaviour-cloning training steps per second (MLP or DPFM U-Net), as compared with PyTorch
+    /// by `bench/train_vs_pytorch.sh`.
+    Train(commands::bench::BenchTrainArgs),
 }
 
 /// Options that select the task configuration (shared by the commands that build an env).
@@ -120,10 +128,13 @@ fn run(cli: Cli) -> Result<()> {
         Command::Env(EnvCommand::Info(a)) => commands::env::info(&a),
         Command::Env(EnvCommand::Rollout(a)) => commands::env::rollout(&a),
         Command::Bench(BenchCommand::Env(a)) => commands::bench::env(&a),
+        Command::Bench(BenchCommand::Train(a)) => commands::bench::train(&a),
         Command::Collect(a) => commands::dataset::run_collect(&a),
         Command::Dataset(DatasetCommand::Info(a)) => commands::dataset::info(&a),
         Command::Dataset(DatasetCommand::Replay(a)) => commands::dataset::run_replay(&a),
-        Command::Train(TrainCommand::Bc(a)) => commands::learn::train(&a),
+        Command::Dataset(DatasetCommand::Chunks(a)) => commands::dataset::chunks(&a),
+        Command::Train(TrainCommand::Bc(a)) => commands::learn::bc(&a),
+        Command::Train(TrainCommand::Dpfm(a)) => commands::learn::dpfm(&a),
         Command::Eval(a) => commands::learn::eval(&a),
         Command::Oracle(OracleCommand::Stats(a)) => commands::oracle::stats(&a),
         Command::Demo(a) => commands::demo::run(&a),

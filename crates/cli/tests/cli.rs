@@ -130,6 +130,16 @@ fn help_explains_every_subcommand() {
     }
     let o = wiresort(&["env", "rollout", "--help"]);
     assert!(String::from_utf8_lossy(&o.stdout).contains("--no-init-noise"));
+    for (path, expect) in [
+        (&["train", "--help"][..], "dpfm"),
+        (&["train", "dpfm", "--help"][..], "h8_e4_i20"),
+        (&["train", "bc", "--help"][..], "--resume"),
+        (&["dataset", "--help"][..], "chunks"),
+        (&["bench", "--help"][..], "train"),
+    ] {
+        let o = wiresort(path);
+        assert!(String::from_utf8_lossy(&o.stdout).contains(expect), "{path:?} lacks {expect}");
+    }
 }
 
 #[test]
@@ -197,7 +207,7 @@ fn oracle_stats_reports_success_and_agreement() {
 }
 
 #[test]
-fn train_bc_then_eval_smoke() {
+fn train_bc_and_dpfm_then_eval_smoke() {
     let dir = temp_dir("bc");
     let data = dir.join("d.h5");
     let run = dir.join("run");
@@ -213,31 +223,56 @@ fn train_bc_then_eval_smoke() {
         data.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let o = wiresort(&[
+    let d = data.to_str().unwrap();
+    let bc =
+        ["train", "bc", "--dataset", d, "--out", run.to_str().unwrap(), "--epochs", "1", "--threads", "1"];
+    let dpfm_run = dir.join("dpfm");
+    let dp = dpfm_run.to_str().unwrap();
+    let dpfm = [
         "train",
-        "bc",
+        "dpfm",
         "--dataset",
-        data.to_str().unwrap(),
+        d,
         "--out",
-        run.to_str().unwrap(),
+        dp,
         "--epochs",
         "1",
         "--threads",
         "1",
-    ]);
+        "--channels",
+        "16,32",
+        "--config",
+        "h4_e2_i3",
+    ];
+    for args in [&bc[..], &dpfm[..]] {
+        let o = wiresort(args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let out = std::path::Path::new(args[5]);
+        for f in [
+            "model.safetensors",
+            "checkpoint.json",
+            "config.json",
+            "metrics.jsonl",
+            "train_state.safetensors",
+        ] {
+            assert!(out.join(f).exists(), "{f}");
+        }
+        let eval = ["eval", "--checkpoint", args[5], "--episodes", "2", "--json"];
+        let v = stdout_json(&wiresort(&eval));
+        for key in ["success_rate", "return_mean", "return_std", "length_mean", "episodes", "seed"] {
+            assert!(!v[key].is_null(), "{key}");
+        }
+        assert_eq!(v["episodes"], 2);
+        assert_eq!(v, stdout_json(&wiresort(&eval)), "same seed, same numbers");
+    }
+    // Training into a finished run needs --resume; resuming a finished run is a no-op.
+    let o = wiresort(&dpfm);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--resume"));
+    let o = wiresort(&[&dpfm[..], &["--resume"]].concat());
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    for f in ["model.safetensors", "checkpoint.json", "config.json", "metrics.jsonl"] {
-        assert!(run.join(f).exists(), "{f}");
-    }
-    let v =
-        stdout_json(&wiresort(&["eval", "--checkpoint", run.to_str().unwrap(), "--episodes", "2", "--json"]));
-    for key in ["success_rate", "return_mean", "return_std", "length_mean", "episodes", "seed"] {
-        assert!(!v[key].is_null(), "{key}");
-    }
-    assert_eq!(v["episodes"], 2);
-    let again =
-        stdout_json(&wiresort(&["eval", "--checkpoint", run.to_str().unwrap(), "--episodes", "2", "--json"]));
-    assert_eq!(v, again, "same seed, same numbers");
+    let c = stdout_json(&wiresort(&["dataset", "chunks", d, "--horizon", "8", "--exec", "4", "--json"]));
+    let (e, h) = (c["exec_crossing"].as_f64().unwrap(), c["horizon_crossing"].as_f64().unwrap());
+    assert!(0.0 < e && e <= h && h < 1.0, "{c}");
     let o =
         stdout_json(&wiresort(&["eval", "--policy", "oracle", "--sticks", "1", "--episodes", "2", "--json"]));
     assert_eq!(o["success_rate"], 1.0);

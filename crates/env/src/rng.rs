@@ -49,6 +49,16 @@ impl Rng {
         Self::from_seed(derive_seed(seed, name, indices))
     }
 
+    /// The generator state (to save a run and resume it exactly).
+    pub fn state(&self) -> [u64; 4] {
+        self.s
+    }
+
+    /// A generator continuing from a saved [`Rng::state`].
+    pub fn from_state(s: [u64; 4]) -> Self {
+        Self { s }
+    }
+
     /// Next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
         let s = &mut self.s;

@@ -104,7 +104,8 @@ fn run_episode(
             Some(Expert::new(OracleConfig::default(), order))
         }
         Actor::Learned(p) => {
-            p.reset();
+            // The policy's own noise (action-chunk sampling) follows the episode's reset seed.
+            p.reset(wiresort_env::rng::derive_seed(seed, "policy_noise", &[]));
             None
         }
     };

@@ -12,7 +12,7 @@ fn main() {
     let seed: u64 = a.get(1).and_then(|s| s.parse().ok()).unwrap_or(0);
     let mut env = WireSortEnv::new(EnvConfig::for_sticks(p.meta().obs_layout.sticks())).expect("env");
     let mut obs = env.reset(seed).expect("reset");
-    p.reset();
+    p.reset(0);
     for t in 0..200 {
         let act = p.act(&obs).expect("act");
         let s = env.privileged();

@@ -13,7 +13,7 @@ fn main() {
     for name in f.mask("valid").expect("mask").iter().take(3) {
         let i = f.names().iter().position(|n| n == name).expect("demo");
         let d = f.demo(i).expect("demo");
-        p.reset();
+        p.reset(0);
         let mut err = [0f64; 7];
         for t in 0..d.len() {
             let obs: Vec<f32> = d.obs.row(t).to_vec();

@@ -5,7 +5,9 @@
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
+use wiresort_dataset::DemoFile;
 use wiresort_env::ObsLayout;
+use wiresort_oracle::OrderMode;
 
 use crate::condition::Condition;
 use crate::error::PolicyError;
@@ -17,22 +19,22 @@ pub const WEIGHTS: &str = "model.safetensors";
 /// Metadata file name.
 pub const META: &str = "checkpoint.json";
 
-/// Policy family of a checkpoint.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+/// Policy family of a checkpoint and its network shape.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum PolicyKind {
+pub enum ModelConfig {
     /// Single-step MLP behaviour cloning.
-    MlpBc,
+    MlpBc(MlpConfig),
+    /// Flow-matching action chunks with the 1-D U-Net.
+    Dpfm(crate::dpfm::DpfmModel),
 }
 
 /// Everything but the weights.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CheckpointMeta {
-    /// Policy family.
-    pub kind: PolicyKind,
-    /// Network shape.
-    pub mlp: MlpConfig,
+    /// Policy family and network shape.
+    pub model: ModelConfig,
     /// Input conditioning.
     pub condition: Condition,
     /// Normaliser of the policy input (observation [+ context]).
@@ -55,6 +57,34 @@ pub struct CheckpointMeta {
     pub valid_loss: f64,
     /// Version of wiresort that wrote it.
     pub wiresort_version: String,
+}
+
+impl CheckpointMeta {
+    /// Metadata of a policy trained on `f` (epoch 0, no validation loss yet).
+    pub fn new(
+        model: ModelConfig,
+        condition: Condition,
+        input_norm: Normalizer,
+        action_norm: Normalizer,
+        f: &DemoFile,
+    ) -> Result<Self, PolicyError> {
+        let m = f.meta();
+        Ok(Self {
+            model,
+            condition,
+            input_norm,
+            action_norm,
+            obs_layout: m.obs_layout.clone(),
+            goal_yaw: m.env_config.goal_yaw,
+            tracker_order: (m.order_mode == OrderMode::Fixed.name())
+                .then(|| (0..m.env_config.sticks).collect()),
+            dataset: f.path().display().to_string(),
+            dataset_fingerprint: fingerprint(f.path())?,
+            epoch: 0,
+            valid_loss: f64::INFINITY,
+            wiresort_version: env!("CARGO_PKG_VERSION").to_string(),
+        })
+    }
 }
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> PolicyError + '_ {

@@ -1,22 +1,38 @@
 //! Behaviour-cloning policies on tch (libtorch), device-generic (CPU by default).
 //!
-//! - [`Policy`]: `reset()`, `act(obs) -> action`, normalisation inside;
+//! - [`Policy`]: `reset(seed)`, `act(obs) -> action`, normalisation inside;
 //! - [`MlpPolicy`]: MLP-BC loaded from a checkpoint directory;
-//! - [`train_bc`]: the MLP-BC training loop;
+//! - [`train_bc`]: MLP-BC on the shared, resumable epoch loop ([`fit`]);
+//! - [`DpfmPolicy`] / [`train_dpfm`]: flow-matching action chunks with a 1-D U-Net;
 //! - [`Normalizer`]: z-score / min-max statistics stored in the checkpoint.
 
+pub mod bc;
+pub mod bench;
 pub mod checkpoint;
+pub mod chunks;
 pub mod condition;
+pub mod data;
+pub mod dpfm;
+pub mod dpfm_policy;
 pub mod error;
+pub mod fit;
+pub mod flow;
 pub mod mlp;
 pub mod normalizer;
+pub mod optim;
 pub mod policy;
-pub mod train;
+pub mod unet;
 
+pub use bc::{BcConfig, train_bc};
 pub use checkpoint::CheckpointMeta;
+pub use chunks::ChunkConfig;
 pub use condition::Condition;
+pub use dpfm::{DpfmConfig, DpfmModel, train_dpfm};
+pub use dpfm_policy::DpfmPolicy;
 pub use error::PolicyError;
+pub use fit::{EpochMetrics, TrainConfig, TrainReport};
 pub use mlp::{Mlp, MlpConfig};
 pub use normalizer::{NormKind, Normalizer};
-pub use policy::{MlpPolicy, Policy};
-pub use train::{BcConfig, EpochMetrics, TrainReport, train_bc};
+pub use optim::{AdamW, AdamWConfig};
+pub use policy::{InputPipeline, MlpPolicy, Policy, load_policy};
+pub use unet::{Unet1d, UnetConfig};

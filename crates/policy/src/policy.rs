@@ -9,81 +9,45 @@ use std::path::{Path, PathBuf};
 use tch::{Device, Kind, Tensor, nn, nn::Module};
 use wiresort_oracle::{OracleConfig, PhaseTracker, context_one_hot};
 
-use crate::checkpoint::{CheckpointMeta, load_meta, weights_path};
+use crate::checkpoint::{CheckpointMeta, ModelConfig, load_meta, weights_path};
 use crate::condition::Condition;
 use crate::error::PolicyError;
 use crate::mlp::Mlp;
 
 /// A policy acting on raw observations (normalisation handled inside).
-pub trait Policy: Send {
-    /// Starts an episode (clears any per-episode state such as the phase tracker).
-    fn reset(&mut self);
+pub trait Policy: Send + std::fmt::Debug {
+    /// Starts an episode (clears per-episode state such as the phase tracker or a queued action
+    /// chunk); `seed` seeds any sampling noise of the episode, so evaluation is reproducible.
+    fn reset(&mut self, seed: u64);
     /// The action for observation `obs` (one per control step, in order).
     fn act(&mut self, obs: &[f32]) -> Result<[f32; 7], PolicyError>;
 }
 
-/// MLP behaviour-cloning policy loaded from a checkpoint directory.
-pub struct MlpPolicy {
-    _vs: nn::VarStore,
-    net: Mlp,
-    meta: CheckpointMeta,
+/// What every learned policy does to an observation before its network: check the layout,
+/// update the phase tracker (`obs+phase`), append its one-hots, normalise.
+#[derive(Debug)]
+pub struct InputPipeline {
+    /// The checkpoint metadata.
+    pub meta: CheckpointMeta,
     tracker: Option<PhaseTracker>,
     dir: PathBuf,
 }
 
-impl std::fmt::Debug for MlpPolicy {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("MlpPolicy").field("dir", &self.dir).field("condition", &self.meta.condition).finish()
-    }
-}
-
-impl MlpPolicy {
-    /// Loads `dir` (`checkpoint.json` + `model.safetensors`) onto `device`.
-    pub fn load(dir: &Path, device: Device) -> Result<Self, PolicyError> {
-        let meta = load_meta(dir)?;
-        let mut vs = nn::VarStore::new(device);
-        let sticks = meta.obs_layout.sticks();
-        let input = meta.condition.input_dim(meta.obs_layout.dim(), sticks);
-        let net = Mlp::new(&vs.root(), input, 7, &meta.mlp);
-        let w = weights_path(dir);
-        vs.load(&w).map_err(|e| PolicyError::Checkpoint { path: w.clone(), message: e.to_string() })?;
-        let mut p = Self { _vs: vs, net, meta, tracker: None, dir: dir.to_path_buf() };
+impl InputPipeline {
+    /// The pipeline of the checkpoint in `dir`.
+    pub fn new(meta: CheckpointMeta, dir: &Path) -> Self {
+        let mut p = Self { meta, tracker: None, dir: dir.to_path_buf() };
         p.reset();
-        Ok(p)
+        p
     }
 
-    /// The checkpoint metadata.
-    pub fn meta(&self) -> &CheckpointMeta {
-        &self.meta
+    /// Network input dimension D'.
+    pub fn input_dim(&self) -> usize {
+        self.meta.condition.input_dim(self.meta.obs_layout.dim(), self.meta.obs_layout.sticks())
     }
 
-    /// Errors unless the policy was trained on observations of `layout`.
-    pub fn check_layout(&self, layout: &wiresort_env::ObsLayout) -> Result<(), PolicyError> {
-        if *layout != self.meta.obs_layout {
-            return Err(PolicyError::ObsLayout {
-                path: self.dir.clone(),
-                expected: self.meta.obs_layout.dim(),
-                sticks: self.meta.obs_layout.sticks(),
-                got: layout.dim(),
-            });
-        }
-        Ok(())
-    }
-
-    /// The network input for `obs` (normalised), updating the phase tracker.
-    fn input(&mut self, obs: &[f32]) -> Result<Vec<f32>, PolicyError> {
-        let mut x = obs.to_vec();
-        if let Some(t) = self.tracker.as_mut() {
-            let (phase, active) = t.update(obs)?;
-            x.extend(context_one_hot(phase, active, t.sticks()));
-        }
-        self.meta.input_norm.normalize(&mut x);
-        Ok(x)
-    }
-}
-
-impl Policy for MlpPolicy {
-    fn reset(&mut self) {
+    /// Restarts the phase tracker.
+    pub fn reset(&mut self) {
         self.tracker = (self.meta.condition == Condition::ObsPhase).then(|| {
             PhaseTracker::new(
                 OracleConfig::default(),
@@ -94,23 +58,121 @@ impl Policy for MlpPolicy {
         });
     }
 
-    fn act(&mut self, obs: &[f32]) -> Result<[f32; 7], PolicyError> {
-        if obs.len() != self.meta.obs_layout.dim() {
-            return Err(PolicyError::ObsLayout {
-                path: self.dir.clone(),
-                expected: self.meta.obs_layout.dim(),
-                sticks: self.meta.obs_layout.sticks(),
-                got: obs.len(),
-            });
+    fn layout_error(&self, got: usize) -> PolicyError {
+        PolicyError::ObsLayout {
+            path: self.dir.clone(),
+            expected: self.meta.obs_layout.dim(),
+            sticks: self.meta.obs_layout.sticks(),
+            got,
         }
-        let x = self.input(obs)?;
+    }
+
+    /// Errors unless the policy was trained on observations of `layout`.
+    pub fn check_layout(&self, layout: &wiresort_env::ObsLayout) -> Result<(), PolicyError> {
+        if *layout != self.meta.obs_layout {
+            return Err(self.layout_error(layout.dim()));
+        }
+        Ok(())
+    }
+
+    /// The normalised network input (D') for `obs` (D), updating the phase tracker: call once
+    /// per control step, in order.
+    pub fn input(&mut self, obs: &[f32]) -> Result<Vec<f32>, PolicyError> {
+        if obs.len() != self.meta.obs_layout.dim() {
+            return Err(self.layout_error(obs.len()));
+        }
+        let mut x = obs.to_vec();
+        if let Some(t) = self.tracker.as_mut() {
+            let (phase, active) = t.update(obs)?;
+            x.extend(context_one_hot(phase, active, t.sticks()));
+        }
+        self.meta.input_norm.normalize(&mut x);
+        Ok(x)
+    }
+
+    /// De-normalises a network action and clips it to the action box.
+    pub fn output(&self, mut a: [f32; 7]) -> [f32; 7] {
+        self.meta.action_norm.denormalize(&mut a);
+        a.map(|v| v.clamp(-1.0, 1.0))
+    }
+}
+
+/// Loads the weights file of `dir` into `vs`.
+pub(crate) fn load_weights(vs: &mut nn::VarStore, dir: &Path) -> Result<(), PolicyError> {
+    let w = weights_path(dir);
+    vs.load(&w).map_err(|e| PolicyError::Checkpoint { path: w.clone(), message: e.to_string() })
+}
+
+/// MLP behaviour-cloning policy loaded from a checkpoint directory.
+pub struct MlpPolicy {
+    _vs: nn::VarStore,
+    net: Mlp,
+    io: InputPipeline,
+    device: Device,
+}
+
+impl std::fmt::Debug for MlpPolicy {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("MlpPolicy").field("io", &self.io).finish()
+    }
+}
+
+impl MlpPolicy {
+    /// Loads `dir` (`checkpoint.json` + `model.safetensors`) onto `device`.
+    pub fn load(dir: &Path, device: Device) -> Result<Self, PolicyError> {
+        let meta = load_meta(dir)?;
+        let ModelConfig::MlpBc(mlp) = &meta.model else {
+            return Err(PolicyError::Checkpoint {
+                path: dir.join(crate::checkpoint::META),
+                message: "`model` is not an MLP-BC policy".into(),
+            });
+        };
+        let io = InputPipeline::new(meta.clone(), dir);
+        let mut vs = nn::VarStore::new(device);
+        let net = Mlp::new(&vs.root(), io.input_dim(), 7, mlp);
+        load_weights(&mut vs, dir)?;
+        Ok(Self { _vs: vs, net, io, device })
+    }
+
+    /// The checkpoint metadata.
+    pub fn meta(&self) -> &CheckpointMeta {
+        &self.io.meta
+    }
+
+    /// Errors unless the policy was trained on observations of `layout`.
+    pub fn check_layout(&self, layout: &wiresort_env::ObsLayout) -> Result<(), PolicyError> {
+        self.io.check_layout(layout)
+    }
+}
+
+impl Policy for MlpPolicy {
+    fn reset(&mut self, _seed: u64) {
+        self.io.reset();
+    }
+
+    fn act(&mut self, obs: &[f32]) -> Result<[f32; 7], PolicyError> {
+        let x = self.io.input(obs)?;
         let out = tch::no_grad(|| {
-            let t = Tensor::from_slice(&x).reshape([1, x.len() as i64]);
-            self.net.forward(&t).to_kind(Kind::Float)
+            let t = Tensor::from_slice(&x).reshape([1, x.len() as i64]).to_device(self.device);
+            self.net.forward(&t).to_kind(Kind::Float).to_device(Device::Cpu)
         });
         let mut a = [0f32; 7];
         out.reshape([7]).f_copy_data(&mut a, 7)?;
-        self.meta.action_norm.denormalize(&mut a);
-        Ok(a.map(|v| v.clamp(-1.0, 1.0)))
+        Ok(self.io.output(a))
     }
+}
+
+/// Loads the policy in `dir` (MLP-BC or DPFM, from its `checkpoint.json`) onto `device`, checking
+/// it was trained on observations of `layout`.
+pub fn load_policy(
+    dir: &Path,
+    device: Device,
+    layout: &wiresort_env::ObsLayout,
+) -> Result<Box<dyn Policy>, PolicyError> {
+    let meta = load_meta(dir)?;
+    InputPipeline::new(meta.clone(), dir).check_layout(layout)?;
+    Ok(match meta.model {
+        ModelConfig::MlpBc(_) => Box::new(MlpPolicy::load(dir, device)?),
+        ModelConfig::Dpfm(_) => Box::new(crate::dpfm_policy::DpfmPolicy::load(dir, device)?),
+    })
 }

@@ -1,38 +1,26 @@
 //! MLP-BC: the network can overfit a small batch, training is reproducible, checkpoints round
 //! trip exactly, a checkpoint refuses another observation layout, a NaN loss stops training.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use std::ops::ControlFlow;
+use std::path::Path;
+
+use common::{dataset, dir};
 
 use tch::{Device, Tensor, nn, nn::Module, nn::OptimizerConfig};
-use wiresort_dataset::{CollectOptions, collect};
-use wiresort_env::{EnvConfig, ObsLayout};
-use wiresort_oracle::{OracleConfig, OrderMode};
-use wiresort_policy::{BcConfig, Condition, Mlp, MlpConfig, MlpPolicy, Policy, PolicyError, train_bc};
-
-fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("wiresort-bc-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn dataset(d: &Path, sticks: usize, demos: usize) -> PathBuf {
-    let out = d.join("demos.h5");
-    let opts = CollectOptions {
-        env: EnvConfig::for_sticks(sticks),
-        oracle: OracleConfig::default(),
-        order: OrderMode::Fixed,
-        demos,
-        seed: 2,
-        workers: 2,
-        out: out.clone(),
-        failures_out: None,
-    };
-    collect(&opts, &|_| {}).unwrap();
-    out
-}
+use wiresort_env::ObsLayout;
+use wiresort_policy::{
+    BcConfig, Condition, Mlp, MlpConfig, MlpPolicy, Policy, PolicyError, TrainConfig, train_bc,
+};
 
 fn quick(condition: Condition) -> BcConfig {
-    BcConfig { condition, epochs: 2, batch_size: 64, threads: 1, ..BcConfig::default() }
+    let train = TrainConfig { epochs: 2, batch_size: 64, threads: 1, ..TrainConfig::default() };
+    BcConfig { condition, train, ..BcConfig::default() }
+}
+
+fn train(data: &Path, out: &Path, cfg: &BcConfig) -> Result<wiresort_policy::TrainReport, PolicyError> {
+    train_bc(data, out, cfg, Device::Cpu, false, &mut |_| ControlFlow::Continue(()))
 }
 
 #[test]
@@ -58,11 +46,11 @@ fn training_is_reproducible_and_checkpoints_round_trip() {
     let data = dataset(&d, 1, 3);
     for cond in [Condition::Obs, Condition::ObsPhase] {
         let (a, b) = (d.join(format!("a-{}", cond.name())), d.join(format!("b-{}", cond.name())));
-        train_bc(&data, &a, &quick(cond), &mut |_| {}).unwrap();
-        train_bc(&data, &b, &quick(cond), &mut |_| {}).unwrap();
-        assert_eq!(
-            std::fs::read(a.join("model.safetensors")).unwrap(),
-            std::fs::read(b.join("model.safetensors")).unwrap(),
+        train(&data, &a, &quick(cond)).unwrap();
+        train(&data, &b, &quick(cond)).unwrap();
+        assert!(
+            std::fs::read(a.join("model.safetensors")).unwrap()
+                == std::fs::read(b.join("model.safetensors")).unwrap(),
             "same seed, same weights ({})",
             cond.name()
         );
@@ -88,11 +76,46 @@ fn a_non_finite_loss_stops_training_with_a_clear_error() {
     let d = dir("nan");
     let data = dataset(&d, 1, 2);
     // An absurd learning rate blows the weights up within a few steps.
-    let cfg = BcConfig { lr: 1e30, ..quick(Condition::Obs) };
-    let msg = train_bc(&data, &d.join("run"), &cfg, &mut |_| {}).unwrap_err().to_string();
+    let mut cfg = quick(Condition::Obs);
+    cfg.train.lr = 1e30;
+    let msg = train(&data, &d.join("run"), &cfg).unwrap_err().to_string();
     assert!(msg.contains("not finite") && msg.contains("run"), "{msg}");
-    let bad = BcConfig { lr: f64::NAN, ..quick(Condition::Obs) };
-    let msg = train_bc(&data, &d.join("run2"), &bad, &mut |_| {}).unwrap_err().to_string();
+    cfg.train.lr = f64::NAN;
+    let msg = train(&data, &d.join("run2"), &cfg).unwrap_err().to_string();
     assert!(msg.contains("lr"), "{msg}");
+    std::fs::remove_dir_all(d).ok();
+}
+
+#[test]
+fn an_interrupted_run_resumes_to_the_same_weights() {
+    let d = dir("resume");
+    let data = dataset(&d, 1, 3);
+    let mut cfg = quick(Condition::Obs);
+    cfg.train.epochs = 4;
+    let whole = d.join("whole");
+    train(&data, &whole, &cfg).unwrap();
+    // Stop after epoch 2 (as a kill after the epoch's state was saved would), then resume.
+    let split = d.join("split");
+    let stop = |m: &wiresort_policy::EpochMetrics| {
+        if m.epoch == 2 { ControlFlow::Break(()) } else { ControlFlow::Continue(()) }
+    };
+    let first = train_bc(&data, &split, &cfg, Device::Cpu, false, &mut { stop }).unwrap();
+    assert_eq!(first.epochs, 2);
+    // Without --resume an existing run is refused; with another config resuming is refused.
+    let e = train(&data, &split, &cfg).unwrap_err().to_string();
+    assert!(e.contains("--resume"), "{e}");
+    let mut other = cfg.clone();
+    other.train.lr = 5e-4;
+    let e =
+        train_bc(&data, &split, &other, Device::Cpu, true, &mut |_| ControlFlow::Continue(())).unwrap_err();
+    assert!(e.to_string().contains("train.lr"), "{e}");
+    let done = train_bc(&data, &split, &cfg, Device::Cpu, true, &mut |_| ControlFlow::Continue(())).unwrap();
+    assert_eq!((done.epochs, done.steps), (4, first.steps * 2));
+    for f in ["model.safetensors", "train_state.safetensors", "metrics.jsonl"] {
+        assert!(
+            std::fs::read(whole.join(f)).unwrap() == std::fs::read(split.join(f)).unwrap(),
+            "{f} differs"
+        );
+    }
     std::fs::remove_dir_all(d).ok();
 }

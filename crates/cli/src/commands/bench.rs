@@ -28,6 +28,70 @@ pub struct BenchEnvArgs {
     json: bool,
 }
 
+/// Network of `bench train`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NetArg {
+    /// MLP-BC (3×256).
+    Mlp,
+    /// DPFM U-Net (flow-matching loss on chunks).
+    Unet,
+}
+
+/// Arguments of `bench train`.
+#[derive(Args, Debug)]
+pub struct BenchTrainArgs {
+    /// Network.
+    #[arg(long, value_enum, default_value_t = NetArg::Mlp)]
+    net: NetArg,
+    /// Input dimension (60: N=1 observations).
+    #[arg(long, default_value_t = 60)]
+    input_dim: usize,
+    /// Minibatch size.
+    #[arg(long, default_value_t = 256)]
+    batch: usize,
+    /// Timed steps.
+    #[arg(long, default_value_t = 300)]
+    steps: usize,
+    /// Untimed warm-up steps.
+    #[arg(long, default_value_t = 20)]
+    warmup: usize,
+    /// libtorch threads.
+    #[arg(long, default_value_t = 2)]
+    threads: usize,
+    /// U-Net channels per level.
+    #[arg(long, value_delimiter = ',', default_value = "64,128,256")]
+    channels: Vec<usize>,
+    /// U-Net chunk horizon.
+    #[arg(long, default_value_t = 8)]
+    horizon: usize,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Times BC training steps.
+pub fn train(args: &BenchTrainArgs) -> Result<()> {
+    use wiresort_policy::bench::{BenchNet, bench_train};
+    let net = match args.net {
+        NetArg::Mlp => BenchNet::Mlp(Default::default()),
+        NetArg::Unet => {
+            let unet = wiresort_policy::UnetConfig { channels: args.channels.clone(), ..Default::default() };
+            unet.validate().map_err(anyhow::Error::msg)?;
+            BenchNet::Unet { unet, horizon: args.horizon }
+        }
+    };
+    let r = bench_train(&net, args.input_dim, args.batch, args.steps, args.warmup, args.threads);
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "{:?} batch {} threads {}: {} parameters, {:.1} steps/s ({:.2} ms/step)",
+            args.net, r.batch, r.threads, r.parameters, r.steps_per_second, r.ms_per_step
+        );
+    }
+    Ok(())
+}
+
 /// Runs the benchmark and prints its table or JSON.
 pub fn env(args: &BenchEnvArgs) -> Result<()> {
     let mut cfg = args.task.load()?;

@@ -50,6 +50,48 @@ pub struct ReplayArgs {
     json: bool,
 }
 
+/// Arguments of `dataset chunks`.
+#[derive(Args, Debug)]
+pub struct ChunksArgs {
+    /// Dataset file.
+    file: PathBuf,
+    /// Chunk horizon H.
+    #[arg(long, default_value_t = 8)]
+    horizon: usize,
+    /// Executed prefix E (re-planning period).
+    #[arg(long, default_value_t = 4)]
+    exec: usize,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Phase-boundary statistics of action chunks over every demo of a dataset.
+pub fn chunks(args: &ChunksArgs) -> Result<()> {
+    if args.horizon == 0 || args.exec == 0 || args.exec > args.horizon {
+        anyhow::bail!("need 1 ≤ --exec ≤ --horizon (got exec {}, horizon {})", args.exec, args.horizon);
+    }
+    let f = wiresort_dataset::DemoFile::open(&args.file)?;
+    let phases: Vec<Vec<u8>> =
+        (0..f.len()).map(|i| f.demo(i).map(|d| d.phase.to_vec())).collect::<Result<_, _>>()?;
+    let s =
+        wiresort_policy::chunks::boundary_stats(phases.iter().map(|p| p.as_slice()), args.horizon, args.exec);
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&s)?);
+    } else {
+        println!(
+            "{}: h{}_e{} over {} chunks: {:.1} % of executed prefixes and {:.1} % of full horizons cross a phase boundary",
+            args.file.display(),
+            args.horizon,
+            args.exec,
+            s.chunks,
+            100.0 * s.exec_crossing,
+            100.0 * s.horizon_crossing
+        );
+    }
+    Ok(())
+}
+
 /// Runs the expert and writes the dataset.
 pub fn run_collect(args: &CollectArgs) -> Result<()> {
     let run = &args.run;

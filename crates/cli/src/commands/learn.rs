@@ -1,5 +1,6 @@
 //! `wiresort train bc` and `wiresort eval`.
 
+use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -7,7 +8,10 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use wiresort_eval::{Actor, EvalError, evaluate};
-use wiresort_policy::{BcConfig, Condition, MlpPolicy, NormKind, train_bc};
+use wiresort_policy::{
+    BcConfig, ChunkConfig, Condition, DpfmConfig, DpfmModel, EpochMetrics, NormKind, TrainConfig,
+    TrainReport, UnetConfig, load_policy, train_bc, train_dpfm,
+};
 
 use super::oracle::{Order, episode_bar};
 use crate::TaskArgs;
@@ -23,36 +27,164 @@ pub enum CondArg {
     ObsPhase,
 }
 
+/// Where to train.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DeviceArg {
+    /// CUDA when libtorch sees a GPU, else the CPU.
+    Auto,
+    /// The CPU.
+    Cpu,
+    /// The first CUDA GPU.
+    Cuda,
+}
+
+impl DeviceArg {
+    /// The tch device.
+    pub fn device(self) -> Result<tch::Device> {
+        Ok(match self {
+            DeviceArg::Auto => tch::Device::cuda_if_available(),
+            DeviceArg::Cpu => tch::Device::Cpu,
+            DeviceArg::Cuda if tch::Cuda::is_available() => tch::Device::Cuda(0),
+            DeviceArg::Cuda => {
+                bail!("--device cuda: libtorch sees no CUDA GPU (this build or machine is CPU-only)")
+            }
+        })
+    }
+}
+
+/// Arguments every behaviour-cloning trainer takes.
+#[derive(Args, Debug)]
+pub struct CommonTrainArgs {
+    /// Demonstration dataset (HDF5 from `wiresort collect`).
+    #[arg(long, value_name = "FILE")]
+    pub dataset: PathBuf,
+    /// Run directory (config.json, metrics.jsonl, model.safetensors, checkpoint.json,
+    /// train_state.safetensors).
+    #[arg(long, value_name = "RUN_DIR")]
+    pub out: PathBuf,
+    /// Policy input.
+    #[arg(long, value_enum, default_value_t = CondArg::Obs)]
+    pub condition: CondArg,
+    /// Use min/max normalisation of the inputs instead of z-score.
+    #[arg(long)]
+    pub minmax: bool,
+    /// Passes over the training split.
+    #[arg(long, default_value_t = 100)]
+    pub epochs: usize,
+    /// Minibatch size.
+    #[arg(long, default_value_t = 256)]
+    pub batch_size: usize,
+    /// Peak learning rate (cosine schedule to 0).
+    #[arg(long, default_value_t = 1e-3)]
+    pub lr: f64,
+    /// AdamW weight decay.
+    #[arg(long, default_value_t = 1e-4)]
+    pub weight_decay: f64,
+    /// Run seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// libtorch threads.
+    #[arg(long, default_value_t = 2)]
+    pub threads: usize,
+    /// Continue the interrupted run in --out (same options; it ends with the same weights as an
+    /// uninterrupted run).
+    #[arg(long)]
+    pub resume: bool,
+    /// Where to train.
+    #[arg(long, value_enum, default_value_t = DeviceArg::Auto)]
+    pub device: DeviceArg,
+}
+
+impl CommonTrainArgs {
+    /// The condition.
+    pub fn condition(&self) -> Condition {
+        match self.condition {
+            CondArg::Obs => Condition::Obs,
+            CondArg::ObsPhase => Condition::ObsPhase,
+        }
+    }
+
+    /// The input normalisation.
+    pub fn norm(&self) -> NormKind {
+        if self.minmax { NormKind::Minmax } else { NormKind::Zscore }
+    }
+
+    /// The optimisation settings.
+    pub fn train_config(&self) -> TrainConfig {
+        TrainConfig {
+            epochs: self.epochs,
+            batch_size: self.batch_size,
+            lr: self.lr,
+            weight_decay: self.weight_decay,
+            seed: self.seed,
+            threads: self.threads,
+        }
+    }
+
+    /// Runs `train` with an epoch progress bar and prints its report.
+    pub fn run(
+        &self,
+        train: impl FnOnce(
+            tch::Device,
+            &mut dyn FnMut(&EpochMetrics) -> ControlFlow<()>,
+        ) -> Result<TrainReport, wiresort_policy::PolicyError>,
+    ) -> Result<()> {
+        let device = self.device.device()?;
+        let bar = ProgressBar::new(self.epochs as u64);
+        bar.set_style(
+            ProgressStyle::with_template("{bar:30} epoch {pos}/{len}  {msg}  [{elapsed_precise}, ETA {eta}]")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        let report = train(device, &mut |m| {
+            bar.set_position(m.epoch as u64);
+            bar.set_message(format!(
+                "train {:.4} valid {:.4}{}",
+                m.train_loss,
+                m.valid_loss,
+                if m.best { " *" } else { "" }
+            ));
+            ControlFlow::Continue(())
+        })
+        .with_context(|| format!("training on {} into {}", self.dataset.display(), self.out.display()))?;
+        bar.finish_and_clear();
+        println!(
+            "trained {} epochs ({} steps, {:.1} s this session on {device:?}); best epoch {} (valid loss {:.5}) saved in {}",
+            report.epochs,
+            report.steps,
+            report.wall_seconds,
+            report.best_epoch,
+            report.best_valid_loss,
+            report.run_dir.display()
+        );
+        Ok(())
+    }
+}
+
 /// Arguments of `train bc`.
 #[derive(Args, Debug)]
 pub struct TrainBcArgs {
-    /// Demonstration dataset (HDF5 from `wiresort collect`).
-    #[arg(long, value_name = "FILE")]
-    dataset: PathBuf,
-    /// Run directory (config.json, metrics.jsonl, model.safetensors, checkpoint.json).
-    #[arg(long, value_name = "RUN_DIR")]
-    out: PathBuf,
-    /// Policy input.
-    #[arg(long, value_enum, default_value_t = CondArg::Obs)]
-    condition: CondArg,
-    /// Passes over the training split.
-    #[arg(long, default_value_t = 100)]
-    epochs: usize,
-    /// Minibatch size.
-    #[arg(long, default_value_t = 256)]
-    batch_size: usize,
-    /// Peak learning rate (cosine schedule).
-    #[arg(long, default_value_t = 1e-3)]
-    lr: f64,
-    /// Use min/max normalisation instead of z-score.
+    #[command(flatten)]
+    common: CommonTrainArgs,
+}
+
+/// Arguments of `train dpfm`.
+#[derive(Args, Debug)]
+pub struct TrainDpfmArgs {
+    #[command(flatten)]
+    common: CommonTrainArgs,
+    /// Chunking `hH_eE_iI`: predict H actions, execute E, re-plan; I Euler steps
+    /// (the study: h8_e4_i20 for N=1, h4_e1_i10 for N=2).
+    #[arg(long, default_value = "h8_e4_i20")]
+    config: ChunkConfig,
+    /// U-Net channels per level, comma separated (Chi et al.: 256,512,1024).
+    #[arg(long, value_delimiter = ',', default_value = "64,128,256")]
+    channels: Vec<usize>,
+    /// Truncate training chunks at phase boundaries (masked out of the loss).
     #[arg(long)]
-    minmax: bool,
-    /// Run seed.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// libtorch threads.
-    #[arg(long, default_value_t = 2)]
-    threads: usize,
+    stop_at_boundary: bool,
+    /// Final EMA decay of the evaluated weights.
+    #[arg(long, default_value_t = 0.999)]
+    ema_decay: f64,
 }
 
 /// Arguments of `eval`.
@@ -87,45 +219,30 @@ pub struct EvalArgs {
 }
 
 /// Trains MLP-BC.
-pub fn train(args: &TrainBcArgs) -> Result<()> {
-    let cfg = BcConfig {
-        condition: match args.condition {
-            CondArg::Obs => Condition::Obs,
-            CondArg::ObsPhase => Condition::ObsPhase,
+pub fn bc(args: &TrainBcArgs) -> Result<()> {
+    let c = &args.common;
+    let cfg =
+        BcConfig { condition: c.condition(), norm: c.norm(), train: c.train_config(), ..BcConfig::default() };
+    c.run(|device, on_epoch| train_bc(&c.dataset, &c.out, &cfg, device, c.resume, on_epoch))
+}
+
+/// Trains DPFM-BC.
+pub fn dpfm(args: &TrainDpfmArgs) -> Result<()> {
+    let c = &args.common;
+    let d = DpfmConfig::default();
+    let cfg = DpfmConfig {
+        condition: c.condition(),
+        norm: c.norm(),
+        model: DpfmModel {
+            unet: UnetConfig { channels: args.channels.clone(), ..d.model.unet.clone() },
+            chunk: args.config,
         },
-        norm: if args.minmax { NormKind::Minmax } else { NormKind::Zscore },
-        epochs: args.epochs,
-        batch_size: args.batch_size,
-        lr: args.lr,
-        seed: args.seed,
-        threads: args.threads,
-        ..BcConfig::default()
+        stop_at_boundary: args.stop_at_boundary,
+        ema_decay: args.ema_decay,
+        train: c.train_config(),
+        ..d
     };
-    let bar = ProgressBar::new(args.epochs as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{bar:30} epoch {pos}/{len}  {msg}  [{elapsed_precise}, ETA {eta}]")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    let report = train_bc(&args.dataset, &args.out, &cfg, &mut |m| {
-        bar.inc(1);
-        bar.set_message(format!(
-            "train {:.4} valid {:.4}{}",
-            m.train_loss,
-            m.valid_loss,
-            if m.best { " *" } else { "" }
-        ));
-    })
-    .with_context(|| format!("training on {}", args.dataset.display()))?;
-    bar.finish_and_clear();
-    println!(
-        "trained {} steps in {:.1} s; best epoch {} (valid loss {:.5}) saved in {}",
-        report.steps,
-        report.wall_seconds,
-        report.best_epoch,
-        report.best_valid_loss,
-        report.run_dir.display()
-    );
-    Ok(())
+    c.run(|device, on_epoch| train_dpfm(&c.dataset, &c.out, &cfg, device, c.resume, on_epoch))
 }
 
 /// Evaluates a checkpoint or the expert.
@@ -148,9 +265,8 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     let make_actor = || -> Result<Actor, EvalError> {
         match &args.checkpoint {
             Some(dir) => {
-                let p = MlpPolicy::load(dir, tch::Device::Cpu)?;
-                p.check_layout(&wiresort_env::ObsLayout::new(sticks))?;
-                Ok(Actor::Learned(Box::new(p)))
+                let p = load_policy(dir, tch::Device::Cpu, &wiresort_env::ObsLayout::new(sticks))?;
+                Ok(Actor::Learned(p))
             }
             // Random/paired order: episodes cycle through the permutations.
             None if order_mode == wiresort_oracle::OrderMode::Fixed => {

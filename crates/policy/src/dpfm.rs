@@ -1,0 +1,274 @@
+//! DPFM-BC training: flow matching of action chunks (B, H, 7) with the conditional 1-D U-Net,
+//! conditioned on the normalised policy input (observation [+ phase/active one-hots]), an EMA of
+//! the weights for validation and the checkpoint, on the shared epoch loop ([`crate::fit`]).
+
+use std::collections::BTreeMap;
+use std::ops::ControlFlow;
+use std::path::Path;
+
+use ndarray::{Array2, Array3, Axis, concatenate};
+use serde::{Deserialize, Serialize};
+use tch::{Device, Kind, Tensor, nn};
+use wiresort_dataset::DemoFile;
+use wiresort_env::Rng;
+
+use crate::checkpoint::{self, CheckpointMeta, ModelConfig};
+use crate::chunks::{ChunkConfig, chunk_targets};
+use crate::condition::Condition;
+use crate::data::{Split, normalized_tensor};
+use crate::error::PolicyError;
+use crate::fit::{EpochMetrics, Objective, TrainConfig, TrainReport, fit};
+use crate::flow::{Velocity, flow_loss};
+use crate::normalizer::{NormKind, Normalizer};
+use crate::unet::{Unet1d, UnetConfig};
+
+/// The network part of a DPFM checkpoint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DpfmModel {
+    /// U-Net shape.
+    pub unet: UnetConfig,
+    /// Chunking and sampling.
+    pub chunk: ChunkConfig,
+}
+
+/// DPFM-BC hyper-parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DpfmConfig {
+    /// Input conditioning.
+    pub condition: Condition,
+    /// U-Net shape and chunking.
+    pub model: DpfmModel,
+    /// Normalisation of the inputs (actions are min/max-mapped onto [−1, 1]).
+    pub norm: NormKind,
+    /// Truncate training chunks at the first phase change (the rest masked out of the loss).
+    pub stop_at_boundary: bool,
+    /// Final EMA decay (warm-up `(1 + n)/(10 + n)` until it is reached).
+    pub ema_decay: f64,
+    /// Validation samples (a fixed, evenly spaced subset of the validation split).
+    pub valid_samples: usize,
+    /// Optimisation (learning rate default 1e-4 as in Chi et al.).
+    pub train: TrainConfig,
+}
+
+impl Default for DpfmConfig {
+    fn default() -> Self {
+        Self {
+            condition: Condition::Obs,
+            model: DpfmModel { unet: UnetConfig::default(), chunk: ChunkConfig::N1 },
+            norm: NormKind::Zscore,
+            stop_at_boundary: false,
+            ema_decay: 0.999,
+            valid_samples: 4096,
+            train: TrainConfig { lr: 1e-4, weight_decay: 1e-6, epochs: 50, ..TrainConfig::default() },
+        }
+    }
+}
+
+impl Velocity for Unet1d {
+    fn velocity(&self, a: &Tensor, tau: &Tensor, cond: &Tensor) -> Tensor {
+        self.forward(a, tau, cond)
+    }
+}
+
+/// Inputs (N, D'), chunk targets (N, H, 7) and masks (N, H), before normalisation.
+type Chunks = (Array2<f32>, Array3<f32>, Array2<f32>);
+
+/// [`Chunks`] of a split.
+fn chunk_split(s: &Split, horizon: usize, stop: bool) -> Result<Chunks, PolicyError> {
+    let (ys, ms): (Vec<_>, Vec<_>) =
+        s.actions.iter().zip(&s.phases).map(|(a, p)| chunk_targets(a, p, horizon, stop)).unzip();
+    let inv = |e: ndarray::ShapeError| PolicyError::Invalid(e.to_string());
+    let y = concatenate(Axis(0), &ys.iter().map(|a| a.view()).collect::<Vec<_>>()).map_err(inv)?;
+    let m = concatenate(Axis(0), &ms.iter().map(|a| a.view()).collect::<Vec<_>>()).map_err(inv)?;
+    Ok((s.flat_inputs()?, y, m))
+}
+
+/// Normalised chunk tensor (N, H, 7) on `device`.
+fn chunk_tensor(y: &Array3<f32>, norm: &Normalizer, device: Device) -> Tensor {
+    let (n, h, a) = y.dim();
+    let flat = y.to_shape((n * h, a)).expect("contiguous").to_owned();
+    normalized_tensor(&flat, norm, device).view([n as i64, h as i64, a as i64])
+}
+
+struct DpfmObjective {
+    vs: nn::VarStore,
+    net: Unet1d,
+    ema_vs: nn::VarStore,
+    ema_net: Unet1d,
+    ema_decay: f64,
+    updates: u64,
+    /// Training inputs (N, D'), chunks (N, H, 7), masks (N, H).
+    x: Tensor,
+    y: Tensor,
+    m: Tensor,
+    /// Validation subset (same shapes) with fixed noise (M, H, 7) and flow times (M), so epochs
+    /// compare.
+    valid: (Tensor, Tensor, Tensor, Tensor, Tensor),
+    meta: CheckpointMeta,
+}
+
+impl Objective for DpfmObjective {
+    fn vars(&self) -> &nn::VarStore {
+        &self.vs
+    }
+
+    fn samples(&self) -> usize {
+        self.x.size()[0] as usize
+    }
+
+    fn loss(&mut self, idx: &Tensor, noise: &mut Rng) -> Tensor {
+        let a1 = self.y.index_select(0, idx);
+        let (a0, tau) = flow_noise(&a1, noise);
+        flow_loss(&self.net, &a1, &self.m.index_select(0, idx), &self.x.index_select(0, idx), &a0, &tau)
+    }
+
+    fn after_update(&mut self) {
+        self.updates += 1;
+        let n = self.updates as f64;
+        let decay = self.ema_decay.min((1.0 + n) / (10.0 + n));
+        let live = self.vs.variables();
+        tch::no_grad(|| {
+            for (k, mut e) in self.ema_vs.variables() {
+                let _ = e.lerp_(&live[&k], 1.0 - decay);
+            }
+        });
+    }
+
+    fn valid_loss(&mut self) -> f64 {
+        let (x, y, m, a0, tau) = &self.valid;
+        tch::no_grad(|| flow_loss(&self.ema_net, y, m, x, a0, tau).to_kind(Kind::Double).double_value(&[]))
+    }
+
+    fn save_checkpoint(&self, dir: &Path, epoch: usize, valid_loss: f64) -> Result<(), PolicyError> {
+        checkpoint::save(dir, &self.ema_vs, &CheckpointMeta { epoch, valid_loss, ..self.meta.clone() })
+    }
+
+    fn extra_state(&self) -> Vec<(String, Tensor)> {
+        let mut v: Vec<(String, Tensor)> =
+            self.ema_vs.variables().into_iter().map(|(k, t)| (format!("ema.{k}"), t)).collect();
+        v.push(("ema.updates".into(), Tensor::from_slice(&[self.updates as i64])));
+        v
+    }
+
+    fn load_extra_state(
+        &mut self,
+        named: &BTreeMap<String, Tensor>,
+        source: &Path,
+    ) -> Result<(), PolicyError> {
+        let missing = |k: &str| PolicyError::Checkpoint {
+            path: source.to_path_buf(),
+            message: format!("`{k}` is missing"),
+        };
+        tch::no_grad(|| -> Result<(), PolicyError> {
+            for (k, mut e) in self.ema_vs.variables() {
+                let key = format!("ema.{k}");
+                e.copy_(named.get(&key).ok_or_else(|| missing(&key))?);
+            }
+            Ok(())
+        })?;
+        self.updates =
+            named.get("ema.updates").ok_or_else(|| missing("ema.updates"))?.int64_value(&[0]) as u64;
+        Ok(())
+    }
+}
+
+/// Noise a₀ (same shape as `a1`) and flow times τ (B) drawn from `rng`, on `a1`'s device.
+fn flow_noise(a1: &Tensor, rng: &mut Rng) -> (Tensor, Tensor) {
+    let n = a1.numel();
+    let b = a1.size()[0] as usize;
+    let a0: Vec<f32> = (0..n).map(|_| rng.normal() as f32).collect();
+    let tau: Vec<f32> = (0..b).map(|_| rng.uniform() as f32).collect();
+    (
+        Tensor::from_slice(&a0).view(a1.size().as_slice()).to_device(a1.device()),
+        Tensor::from_slice(&tau).to_device(a1.device()),
+    )
+}
+
+/// Evenly spaced rows `0, n/k, 2n/k, …` (at most `k`) of a tensor.
+fn subset(t: &Tensor, k: usize) -> Tensor {
+    let n = t.size()[0] as usize;
+    if n <= k {
+        return t.shallow_clone();
+    }
+    let idx: Vec<i64> = (0..k).map(|i| (i * n / k) as i64).collect();
+    t.index_select(0, &Tensor::from_slice(&idx).to_device(t.device()))
+}
+
+/// Trains DPFM-BC on `dataset` into `run_dir` on `device` (continuing it with `resume`).
+pub fn train_dpfm(
+    dataset: &Path,
+    run_dir: &Path,
+    cfg: &DpfmConfig,
+    device: Device,
+    resume: bool,
+    on_epoch: &mut dyn FnMut(&EpochMetrics) -> ControlFlow<()>,
+) -> Result<TrainReport, PolicyError> {
+    cfg.train.validate()?;
+    cfg.model.unet.validate().map_err(PolicyError::Invalid)?;
+    if !(0.0..1.0).contains(&cfg.ema_decay) || cfg.valid_samples == 0 {
+        return Err(PolicyError::Invalid(format!(
+            "ema_decay must lie in [0, 1) and valid_samples be at least 1 (got {}, {})",
+            cfg.ema_decay, cfg.valid_samples
+        )));
+    }
+    let f = DemoFile::open(dataset)?;
+    let (train, valid) = Split::train_valid(&f, cfg.condition)?;
+    let h = cfg.model.chunk.horizon;
+    let (xt, yt, mt) = chunk_split(&train, h, cfg.stop_at_boundary)?;
+    let (xv, yv, mv) = chunk_split(&valid, h, cfg.stop_at_boundary)?;
+    let input_norm = Normalizer::fit(cfg.norm, xt.view());
+    let action_norm = Normalizer::fit(NormKind::Minmax, train.flat_actions()?.view());
+    let build = || {
+        let vs = nn::VarStore::new(device);
+        let net = Unet1d::new(&vs.root(), 7, xt.ncols(), &cfg.model.unet);
+        (vs, net)
+    };
+    let ((vs, net), (mut ema_vs, ema_net)) = cfg.train.seeded_init(|| (build(), build()));
+    ema_vs.copy(&vs)?;
+    ema_vs.freeze();
+    let meta = CheckpointMeta::new(
+        ModelConfig::Dpfm(cfg.model.clone()),
+        cfg.condition,
+        input_norm,
+        action_norm,
+        &f,
+    )?;
+    let mask = |m: &Array2<f32>| {
+        Tensor::from_slice(m.as_slice().expect("standard layout"))
+            .view([m.nrows() as i64, m.ncols() as i64])
+            .to_device(device)
+    };
+    let yv = subset(&chunk_tensor(&yv, &meta.action_norm, device), cfg.valid_samples);
+    let (a0, tau) = flow_noise(&yv, &mut Rng::substream(cfg.train.seed, "valid_noise", &[]));
+    let valid = (
+        subset(&normalized_tensor(&xv, &meta.input_norm, device), cfg.valid_samples),
+        yv,
+        subset(&mask(&mv), cfg.valid_samples),
+        a0,
+        tau,
+    );
+    let mut obj = DpfmObjective {
+        x: normalized_tensor(&xt, &meta.input_norm, device),
+        y: chunk_tensor(&yt, &meta.action_norm, device),
+        m: mask(&mt),
+        valid,
+        vs,
+        net,
+        ema_vs,
+        ema_net,
+        ema_decay: cfg.ema_decay,
+        updates: 0,
+        meta,
+    };
+    let config = serde_json::to_value(cfg).map_err(|e| PolicyError::Invalid(e.to_string()))?;
+    fit(run_dir, &cfg.train, &config, &mut obj, resume, on_epoch)
+}
+
+/// Number of scalar parameters of a U-Net for `cond`-dimensional inputs.
+pub fn unet_parameters(unet: &UnetConfig, cond: usize) -> usize {
+    let vs = nn::VarStore::new(Device::Cpu);
+    let _net = Unet1d::new(&vs.root(), 7, cond, unet);
+    vs.variables().values().map(|t| t.numel()).sum()
+}

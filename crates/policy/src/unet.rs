@@ -1,0 +1,320 @@
+//! The velocity network of DPFM-BC: a 1-D temporal U-Net over an action chunk, conditioned by
+//! FiLM on [observation features, τ embedding], in the style of Chi et al.'s `ConditionalUnet1D`
+//! (written from the paper's description: residual blocks of Conv1d → GroupNorm → Mish, FiLM
+//! scale and bias per channel, strided-conv down-sampling, transposed-conv up-sampling, skip
+//! connections).
+//!
+//! Shapes: chunk (B, H, A) + τ (B) + condition (B, C) → velocity (B, H, A). Inside, time runs
+//! along the last axis: (B, A, H') with H' = H rounded up to a multiple of 2^(levels − 1) (zero
+//! padded at the end, cropped on the way out), so odd horizons work.
+
+use serde::{Deserialize, Serialize};
+use tch::{Kind, Tensor, nn, nn::Module};
+
+/// Shape of the U-Net.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct UnetConfig {
+    /// Channels per resolution level (Chi et al. use [256, 512, 1024]).
+    pub channels: Vec<usize>,
+    /// Temporal kernel size.
+    pub kernel: usize,
+    /// GroupNorm groups (every channel count must be divisible by it).
+    pub groups: usize,
+    /// Width of the sinusoidal τ embedding.
+    pub time_embed: usize,
+}
+
+impl Default for UnetConfig {
+    fn default() -> Self {
+        Self { channels: vec![64, 128, 256], kernel: 5, groups: 8, time_embed: 64 }
+    }
+}
+
+impl UnetConfig {
+    /// Errors on shapes that cannot be built.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.channels.is_empty()
+            || self.kernel.is_multiple_of(2)
+            || self.groups == 0
+            || self.time_embed < 4
+        {
+            return Err(format!(
+                "unet: channels must be non-empty, kernel odd, groups ≥ 1 and time_embed ≥ 4 (got {self:?})"
+            ));
+        }
+        if let Some(c) = self.channels.iter().find(|&&c| c % self.groups != 0) {
+            return Err(format!("unet: {c} channels are not divisible into {} groups", self.groups));
+        }
+        Ok(())
+    }
+
+    /// Temporal length the network computes on for a horizon of `h` steps.
+    pub fn padded_horizon(&self, h: usize) -> usize {
+        let m = 1 << (self.channels.len() - 1);
+        h.div_ceil(m) * m
+    }
+}
+
+/// Mish, x·tanh(softplus(x)) (libtorch's fused kernel, which is stable for large |x|).
+pub fn mish(x: &Tensor) -> Tensor {
+    x.mish()
+}
+
+/// Conv1d (same padding) → GroupNorm → Mish. (B, Cin, T) → (B, Cout, T).
+#[derive(Debug)]
+struct ConvBlock {
+    conv: nn::Conv1D,
+    norm: nn::GroupNorm,
+}
+
+impl ConvBlock {
+    fn new(p: nn::Path, cin: usize, cout: usize, cfg: &UnetConfig) -> Self {
+        let c = nn::ConvConfig { padding: (cfg.kernel / 2) as i64, ..Default::default() };
+        Self {
+            conv: nn::conv1d(&p / "conv", cin as i64, cout as i64, cfg.kernel as i64, c),
+            norm: nn::group_norm(&p / "norm", cfg.groups as i64, cout as i64, Default::default()),
+        }
+    }
+
+    fn forward(&self, x: &Tensor) -> Tensor {
+        mish(&self.norm.forward(&self.conv.forward(x)))
+    }
+}
+
+/// Residual block with FiLM: `b1(scale(c) ⊙ b0(x) + bias(c)) + skip(x)`.
+/// x (B, Cin, T), c (B, C) → (B, Cout, T).
+#[derive(Debug)]
+pub struct ResBlock {
+    b0: ConvBlock,
+    b1: ConvBlock,
+    film: nn::Linear,
+    skip: Option<nn::Conv1D>,
+    cout: i64,
+}
+
+impl ResBlock {
+    /// A block from `cin` to `cout` channels conditioned on `cond` features.
+    pub fn new(p: nn::Path, cin: usize, cout: usize, cond: usize, cfg: &UnetConfig) -> Self {
+        Self {
+            b0: ConvBlock::new(&p / "b0", cin, cout, cfg),
+            b1: ConvBlock::new(&p / "b1", cout, cout, cfg),
+            film: nn::linear(&p / "film", cond as i64, 2 * cout as i64, Default::default()),
+            skip: (cin != cout)
+                .then(|| nn::conv1d(&p / "skip", cin as i64, cout as i64, 1, Default::default())),
+            cout: cout as i64,
+        }
+    }
+
+    /// Forward pass.
+    pub fn forward(&self, x: &Tensor, c: &Tensor) -> Tensor {
+        let film = self.film.forward(&mish(c)).unsqueeze(-1); // (B, 2·Cout, 1)
+        let (scale, bias) = (film.narrow(1, 0, self.cout), film.narrow(1, self.cout, self.cout));
+        let h = self.b1.forward(&(self.b0.forward(x) * scale + bias));
+        h + self.skip.as_ref().map_or_else(|| x.shallow_clone(), |s| s.forward(x))
+    }
+}
+
+/// Sinusoidal embedding of scalars: (B) → (B, d) = [sin(t·f_k), cos(t·f_k)], f_k geometric from
+/// 1 down to 1/10⁴.
+pub fn sinusoidal(t: &Tensor, d: usize) -> Tensor {
+    let half = (d / 2) as i64;
+    let k = Tensor::arange(half, (Kind::Float, t.device()));
+    let freqs = (k * (-(10_000f64.ln()) / (half - 1).max(1) as f64)).exp();
+    let arg = t.to_kind(Kind::Float).unsqueeze(1) * freqs.unsqueeze(0);
+    Tensor::cat(&[arg.sin(), arg.cos()], 1)
+}
+
+/// One resolution level of the down path.
+#[derive(Debug)]
+struct Down {
+    r0: ResBlock,
+    r1: ResBlock,
+    down: Option<nn::Conv1D>,
+}
+
+/// One resolution level of the up path.
+#[derive(Debug)]
+struct Up {
+    r0: ResBlock,
+    r1: ResBlock,
+    up: nn::ConvTranspose1D,
+}
+
+/// The conditional 1-D U-Net.
+#[derive(Debug)]
+pub struct Unet1d {
+    time: (nn::Linear, nn::Linear),
+    down: Vec<Down>,
+    mid: (ResBlock, ResBlock),
+    up: Vec<Up>,
+    head: (ConvBlock, nn::Conv1D),
+    cfg: UnetConfig,
+}
+
+/// τ is scaled by this before the sinusoidal embedding, so its frequencies span τ ∈ [0, 1].
+const TAU_SCALE: f64 = 1000.0;
+
+impl Unet1d {
+    /// A U-Net for `action`-dimensional chunks and `cond`-dimensional conditioning.
+    pub fn new(p: &nn::Path, action: usize, cond: usize, cfg: &UnetConfig) -> Self {
+        let d = cfg.time_embed;
+        let time = (
+            nn::linear(p / "time" / "l0", d as i64, 4 * d as i64, Default::default()),
+            nn::linear(p / "time" / "l1", 4 * d as i64, d as i64, Default::default()),
+        );
+        let c = cond + d;
+        let ch = &cfg.channels;
+        let last = ch.len() - 1;
+        let down = (0..ch.len())
+            .map(|i| {
+                let q = p / "down" / i;
+                let cin = if i == 0 { action } else { ch[i - 1] };
+                let conv = nn::ConvConfig { stride: 2, padding: 1, ..Default::default() };
+                Down {
+                    r0: ResBlock::new(&q / "r0", cin, ch[i], c, cfg),
+                    r1: ResBlock::new(&q / "r1", ch[i], ch[i], c, cfg),
+                    down: (i < last).then(|| nn::conv1d(&q / "down", ch[i] as i64, ch[i] as i64, 3, conv)),
+                }
+            })
+            .collect();
+        let mid = (
+            ResBlock::new(p / "mid" / "r0", ch[last], ch[last], c, cfg),
+            ResBlock::new(p / "mid" / "r1", ch[last], ch[last], c, cfg),
+        );
+        // Up levels go from level i + 1 back to level i, for i = last − 1 … 0.
+        let up = (0..last)
+            .rev()
+            .map(|i| {
+                let q = p / "up" / i;
+                let conv = nn::ConvTransposeConfig { stride: 2, padding: 1, ..Default::default() };
+                Up {
+                    r0: ResBlock::new(&q / "r0", 2 * ch[i + 1], ch[i], c, cfg),
+                    r1: ResBlock::new(&q / "r1", ch[i], ch[i], c, cfg),
+                    up: nn::conv_transpose1d(&q / "up", ch[i] as i64, ch[i] as i64, 4, conv),
+                }
+            })
+            .collect();
+        let head = (
+            ConvBlock::new(p / "head" / "block", ch[0], ch[0], cfg),
+            nn::conv1d(p / "head" / "out", ch[0] as i64, action as i64, 1, Default::default()),
+        );
+        Self { time, down, mid, up, head, cfg: cfg.clone() }
+    }
+
+    /// Velocity for chunk `a` (B, H, A) at flow time `tau` (B) given conditioning `cond` (B, C).
+    pub fn forward(&self, a: &Tensor, tau: &Tensor, cond: &Tensor) -> Tensor {
+        let h = a.size()[1];
+        let hp = self.cfg.padded_horizon(h as usize) as i64;
+        let mut x = a.transpose(1, 2); // (B, A, H)
+        if hp > h {
+            x = x.constant_pad_nd([0, hp - h]);
+        }
+        let temb = sinusoidal(&(tau * TAU_SCALE), self.cfg.time_embed);
+        let temb = self.time.1.forward(&mish(&self.time.0.forward(&temb)));
+        let c = Tensor::cat(&[temb, cond.to_kind(x.kind())], 1);
+        let mut skips = Vec::with_capacity(self.down.len());
+        for d in &self.down {
+            x = d.r1.forward(&d.r0.forward(&x, &c), &c);
+            skips.push(x.shallow_clone());
+            if let Some(conv) = &d.down {
+                x = conv.forward(&x);
+            }
+        }
+        x = self.mid.1.forward(&self.mid.0.forward(&x, &c), &c);
+        for u in &self.up {
+            let s = skips.pop().expect("one skip per level");
+            x = Tensor::cat(&[x, s], 1);
+            x = u.up.forward(&u.r1.forward(&u.r0.forward(&x, &c), &c));
+        }
+        let out = self.head.1.forward(&self.head.0.forward(&x)); // (B, A, H')
+        out.narrow(2, 0, h).transpose(1, 2)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tch::Device;
+
+    fn cfg() -> UnetConfig {
+        UnetConfig { channels: vec![16, 32, 64], kernel: 5, groups: 8, time_embed: 16 }
+    }
+
+    #[test]
+    fn shapes_for_odd_and_even_horizons() {
+        let vs = nn::VarStore::new(Device::Cpu);
+        let net = Unet1d::new(&vs.root(), 7, 12, &cfg());
+        for h in [1, 3, 4, 5, 8, 16] {
+            let a = Tensor::randn([3, h, 7], (Kind::Float, Device::Cpu));
+            let out = net.forward(
+                &a,
+                &Tensor::rand([3], (Kind::Float, Device::Cpu)),
+                &Tensor::zeros([3, 12], (Kind::Float, Device::Cpu)),
+            );
+            assert_eq!(out.size(), vec![3, h, 7], "horizon {h}");
+        }
+        assert_eq!(cfg().padded_horizon(5), 8);
+        assert_eq!(cfg().padded_horizon(8), 8);
+    }
+
+    #[test]
+    fn film_conditioning_changes_the_output() {
+        tch::manual_seed(1);
+        let vs = nn::VarStore::new(Device::Cpu);
+        let net = Unet1d::new(&vs.root(), 7, 12, &cfg());
+        let a = Tensor::randn([2, 8, 7], (Kind::Float, Device::Cpu));
+        let tau = Tensor::from_slice(&[0.3f32, 0.3]);
+        let c0 = Tensor::zeros([2, 12], (Kind::Float, Device::Cpu));
+        let c1 = Tensor::ones([2, 12], (Kind::Float, Device::Cpu));
+        let d_cond = (net.forward(&a, &tau, &c0) - net.forward(&a, &tau, &c1)).abs().max().double_value(&[]);
+        let d_tau =
+            (net.forward(&a, &tau, &c0) - net.forward(&a, &(&tau + 0.5), &c0)).abs().max().double_value(&[]);
+        assert!(d_cond > 1e-3 && d_tau > 1e-3, "condition {d_cond}, tau {d_tau}");
+    }
+
+    #[test]
+    fn mish_is_the_composed_formula_and_stable() {
+        let x = Tensor::from_slice(&[-100.0f64, -5.0, -0.5, 0.0, 0.5, 5.0, 100.0]);
+        let composed = &x * x.softplus().tanh();
+        assert!((mish(&x) - composed).abs().max().double_value(&[]) < 1e-12);
+        assert!(mish(&x).isfinite().all().int64_value(&[]) == 1);
+    }
+
+    /// Central finite differences (f64) against autograd for one residual block with FiLM, with
+    /// respect to its input, its conditioning and its FiLM weights.
+    #[test]
+    fn residual_block_gradients_match_finite_differences() {
+        tch::manual_seed(2);
+        let mut vs = nn::VarStore::new(Device::Cpu);
+        let block = ResBlock::new(vs.root() / "b", 4, 8, 3, &UnetConfig { groups: 2, ..cfg() });
+        vs.double();
+        let x = Tensor::randn([2, 4, 6], (Kind::Double, Device::Cpu)).set_requires_grad(true);
+        let c = Tensor::randn([2, 3], (Kind::Double, Device::Cpu)).set_requires_grad(true);
+        let w = Tensor::randn([2, 8, 6], (Kind::Double, Device::Cpu));
+        let f = |x: &Tensor, c: &Tensor| (block.forward(x, c) * &w).sum(Kind::Double);
+        f(&x, &c).backward();
+        let film = vs.variables()["b.film.weight"].shallow_clone();
+        let analytic = [x.grad(), c.grad(), film.grad()];
+        let eps = 1e-6;
+        for (k, (t, g)) in [&x, &c, &film].into_iter().zip(&analytic).enumerate() {
+            let flat = t.detach().view([-1]);
+            for i in [0, flat.size()[0] / 2, flat.size()[0] - 1] {
+                let orig = flat.double_value(&[i]);
+                let probe = |v: f64| {
+                    tch::no_grad(|| {
+                        let _ = flat.get(i).fill_(v);
+                    });
+                    tch::no_grad(|| f(&x, &c).double_value(&[]))
+                };
+                let numeric = (probe(orig + eps) - probe(orig - eps)) / (2.0 * eps);
+                probe(orig);
+                let a = g.view([-1]).double_value(&[i]);
+                assert!(
+                    (numeric - a).abs() < 1e-6 * (1.0 + a.abs()),
+                    "input {k} element {i}: fd {numeric}, autograd {a}"
+                );
+            }
+        }
+    }
+}

@@ -1,0 +1,99 @@
+//! DPFM-BC: reproducible training and sampling, exact resume with the EMA, checkpoints that
+//! refuse another observation layout or a mismatched network, and a policy that acts in chunks.
+
+mod common;
+
+use std::ops::ControlFlow;
+use std::path::Path;
+
+use common::{dataset, dir};
+use tch::Device;
+use wiresort_env::ObsLayout;
+use wiresort_policy::{
+    ChunkConfig, Condition, DpfmConfig, DpfmModel, DpfmPolicy, Policy, TrainConfig, UnetConfig, load_policy,
+    train_dpfm,
+};
+
+fn tiny(condition: Condition, epochs: usize) -> DpfmConfig {
+    DpfmConfig {
+        condition,
+        model: DpfmModel {
+            unet: UnetConfig { channels: vec![16, 32], kernel: 3, groups: 4, time_embed: 16 },
+            chunk: ChunkConfig { horizon: 5, exec: 2, steps: 3 },
+        },
+        train: TrainConfig { epochs, batch_size: 64, threads: 1, lr: 1e-3, ..TrainConfig::default() },
+        ..DpfmConfig::default()
+    }
+}
+
+fn train(data: &Path, out: &Path, cfg: &DpfmConfig, resume: bool) -> wiresort_policy::TrainReport {
+    train_dpfm(data, out, cfg, Device::Cpu, resume, &mut |_| ControlFlow::Continue(())).unwrap()
+}
+
+fn rollout(p: &mut dyn Policy, seed: u64) -> Vec<u32> {
+    p.reset(seed);
+    (0..7)
+        .flat_map(|t| {
+            let obs: Vec<f32> = (0..60).map(|i| ((i + t) as f32 * 0.37).sin()).collect();
+            p.act(&obs).unwrap()
+        })
+        .map(f32::to_bits)
+        .collect()
+}
+
+#[test]
+fn same_seed_same_weights_and_samples_and_layout_is_checked() {
+    let d = dir("dpfm-repro");
+    let data = dataset(&d, 1, 2);
+    for cond in [Condition::Obs, Condition::ObsPhase] {
+        let (a, b) = (d.join(format!("a-{}", cond.name())), d.join(format!("b-{}", cond.name())));
+        train(&data, &a, &tiny(cond, 1), false);
+        train(&data, &b, &tiny(cond, 1), false);
+        let w = |p: &Path| std::fs::read(p.join("model.safetensors")).unwrap();
+        assert!(w(&a) == w(&b), "same seed, same EMA weights ({})", cond.name());
+        let mut p = DpfmPolicy::load(&a, Device::Cpu).unwrap();
+        let mut q = load_policy(&b, Device::Cpu, &ObsLayout::new(1)).unwrap();
+        let (x, y) = (rollout(&mut p, 5), rollout(q.as_mut(), 5));
+        assert_eq!(x, y, "same checkpoint and episode seed, same actions");
+        assert_ne!(x, rollout(&mut p, 6), "another episode seed samples other chunks");
+        assert!(x.iter().all(|&v| (-1.0..=1.0).contains(&f32::from_bits(v))));
+        let e = load_policy(&a, Device::Cpu, &ObsLayout::new(2)).unwrap_err().to_string();
+        assert!(e.contains("expects observations of 60 values") && e.contains("gives 70"), "{e}");
+    }
+    std::fs::remove_dir_all(d).ok();
+}
+
+#[test]
+fn an_interrupted_dpfm_run_resumes_exactly_and_refuses_another_horizon() {
+    let d = dir("dpfm-resume");
+    let data = dataset(&d, 1, 2);
+    let cfg = tiny(Condition::Obs, 3);
+    let whole = d.join("whole");
+    train(&data, &whole, &cfg, false);
+    let split = d.join("split");
+    let stop = |m: &wiresort_policy::EpochMetrics| {
+        if m.epoch == 1 { ControlFlow::Break(()) } else { ControlFlow::Continue(()) }
+    };
+    train_dpfm(&data, &split, &cfg, Device::Cpu, false, &mut { stop }).unwrap();
+    let mut other = cfg.clone();
+    other.model.chunk.horizon = 8;
+    let e =
+        train_dpfm(&data, &split, &other, Device::Cpu, true, &mut |_| ControlFlow::Continue(())).unwrap_err();
+    assert!(e.to_string().contains("model.chunk.horizon"), "{e}");
+    train(&data, &split, &cfg, true);
+    for f in ["model.safetensors", "train_state.safetensors", "metrics.jsonl"] {
+        assert!(
+            std::fs::read(whole.join(f)).unwrap() == std::fs::read(split.join(f)).unwrap(),
+            "{f} differs"
+        );
+    }
+    // A checkpoint whose metadata names another network than its weights is a clear error.
+    let meta = whole.join("checkpoint.json");
+    let text = std::fs::read_to_string(&meta)
+        .unwrap()
+        .replace("\"channels\": [\n          16,", "\"channels\": [\n          8,");
+    std::fs::write(&meta, text).unwrap();
+    let e = DpfmPolicy::load(&whole, Device::Cpu).unwrap_err().to_string();
+    assert!(e.contains("model.safetensors"), "{e}");
+    std::fs::remove_dir_all(d).ok();
+}
