@@ -43,6 +43,10 @@ pub struct TrainBenchReport {
     pub steps_per_second: f64,
     /// Milliseconds per step.
     pub ms_per_step: f64,
+    /// Training GFLOP per step (3 × forward, convolutions and linear layers; U-Net only).
+    pub gflop_per_step: Option<f64>,
+    /// Milliseconds to sample one chunk at batch 1 with 20 Euler steps (U-Net only).
+    pub chunk_ms_i20: Option<f64>,
 }
 
 /// Times `steps` training steps (after `warmup` untimed ones) of `net` at batch `batch`.
@@ -60,6 +64,7 @@ pub fn bench_train(
     let vs = nn::VarStore::new(dev);
     let pool = 8192i64;
     let x = Tensor::randn([pool, input_dim as i64], (Kind::Float, dev));
+    let mut sample: Option<Box<dyn Fn()>> = None;
     let mut step: Box<dyn FnMut(&Tensor) -> Tensor> = match net {
         BenchNet::Mlp(cfg) => {
             let m = Mlp::new(&vs.root(), input_dim, 7, cfg);
@@ -70,14 +75,26 @@ pub fn bench_train(
             })
         }
         BenchNet::Unet { unet, horizon } => {
-            let m = Unet1d::new(&vs.root(), 7, input_dim, unet);
+            let m = std::rc::Rc::new(Unet1d::new(&vs.root(), 7, input_dim, unet));
+            let (m2, h, d) = (m.clone(), *horizon as i64, input_dim as i64);
+            sample = Some(Box::new(move || {
+                let a0 = Tensor::randn([1, h, 7], (Kind::Float, dev));
+                let _ = tch::no_grad(|| {
+                    crate::flow::euler_sample(
+                        m2.as_ref(),
+                        &a0,
+                        &Tensor::zeros([1, d], (Kind::Float, dev)),
+                        20,
+                    )
+                });
+            }));
             let y = Tensor::rand([pool, *horizon as i64, 7], (Kind::Float, dev)) * 2.0 - 1.0;
             let mask = Tensor::ones([batch as i64, *horizon as i64], (Kind::Float, dev));
             let x = x.shallow_clone();
             Box::new(move |idx| {
                 let a1 = y.index_select(0, idx);
                 let tau = Tensor::rand([batch as i64], (Kind::Float, dev));
-                flow_loss(&m, &a1, &mask, &x.index_select(0, idx), &a1.randn_like(), &tau)
+                flow_loss(m.as_ref(), &a1, &mask, &x.index_select(0, idx), &a1.randn_like(), &tau)
             })
         }
     };
@@ -94,6 +111,12 @@ pub fn bench_train(
     let t = std::time::Instant::now();
     run(steps);
     let secs = t.elapsed().as_secs_f64();
+    let chunk_ms_i20 = sample.map(|f| {
+        f();
+        let t = std::time::Instant::now();
+        (0..20).for_each(|_| f());
+        1e3 * t.elapsed().as_secs_f64() / 20.0
+    });
     TrainBenchReport {
         net: net.clone(),
         input_dim,
@@ -103,5 +126,12 @@ pub fn bench_train(
         parameters: vs.variables().values().map(|t| t.numel()).sum(),
         steps_per_second: steps as f64 / secs,
         ms_per_step: 1e3 * secs / steps as f64,
+        gflop_per_step: match net {
+            BenchNet::Unet { unet, horizon } => {
+                Some(3.0 * batch as f64 * unet.forward_flops(7, input_dim, *horizon) / 1e9)
+            }
+            BenchNet::Mlp(_) => None,
+        },
+        chunk_ms_i20,
     }
 }

@@ -56,6 +56,39 @@ impl UnetConfig {
     }
 }
 
+impl UnetConfig {
+    /// Multiply-adds ×2 of one forward pass of one sample (chunk of `horizon` steps of `action`
+    /// values, `cond`-dimensional policy input), counting convolutions and linear layers; a
+    /// training step costs about 3× this per sample (forward + backward).
+    pub fn forward_flops(&self, action: usize, cond: usize, horizon: usize) -> f64 {
+        let k = self.kernel as f64;
+        let c_film = (cond + self.time_embed) as f64;
+        let res = |cin: f64, cout: f64, t: f64| {
+            2.0 * (cin * cout * k * t
+                + cout * cout * k * t
+                + c_film * 2.0 * cout
+                + if cin != cout { cin * cout * t } else { 0.0 })
+        };
+        let ch: Vec<f64> = self.channels.iter().map(|&c| c as f64).collect();
+        let t = |i: usize| (self.padded_horizon(horizon) >> i) as f64;
+        let d = self.time_embed as f64;
+        let mut f = 2.0 * (d * 4.0 * d * 2.0);
+        for i in 0..ch.len() {
+            let cin = if i == 0 { action as f64 } else { ch[i - 1] };
+            f += res(cin, ch[i], t(i)) + res(ch[i], ch[i], t(i));
+            if i + 1 < ch.len() {
+                f += 2.0 * ch[i] * ch[i] * 3.0 * t(i + 1);
+                f += res(2.0 * ch[i + 1], ch[i], t(i + 1))
+                    + res(ch[i], ch[i], t(i + 1))
+                    + 2.0 * ch[i] * ch[i] * 4.0 * t(i + 1);
+            }
+        }
+        let last = *ch.last().expect("validated");
+        f += 2.0 * res(last, last, t(ch.len() - 1));
+        f + 2.0 * (ch[0] * ch[0] * k * t(0) + ch[0] * action as f64 * t(0))
+    }
+}
+
 /// Mish, x·tanh(softplus(x)) (libtorch's fused kernel, which is stable for large |x|).
 pub fn mish(x: &Tensor) -> Tensor {
     x.mish()

@@ -84,9 +84,22 @@ pub fn train(args: &BenchTrainArgs) -> Result<()> {
     if args.json {
         println!("{}", serde_json::to_string_pretty(&r)?);
     } else {
+        let gflop = r.gflop_per_step.map(|g| {
+            format!(
+                ", {g:.2} GFLOP/step ({:.0} GFLOP/s), one chunk at batch 1 with 20 Euler steps {:.1} ms",
+                g * r.steps_per_second,
+                r.chunk_ms_i20.unwrap_or(f64::NAN)
+            )
+        });
         println!(
-            "{:?} batch {} threads {}: {} parameters, {:.1} steps/s ({:.2} ms/step)",
-            args.net, r.batch, r.threads, r.parameters, r.steps_per_second, r.ms_per_step
+            "{:?} batch {} threads {}: {} parameters, {:.1} steps/s ({:.2} ms/step){}",
+            args.net,
+            r.batch,
+            r.threads,
+            r.parameters,
+            r.steps_per_second,
+            r.ms_per_step,
+            gflop.unwrap_or_default()
         );
     }
     Ok(())
