@@ -53,11 +53,13 @@ def sinusoidal(t, d):
 
 
 class Unet1d(nn.Module):
-    def __init__(self, action, cond, channels, k=5, groups=8, d=64):
+    def __init__(self, action, cond, channels, k=5, groups=8, d=64, cond_mlp=()):
         super().__init__()
         self.d, self.levels = d, len(channels)
         self.t0, self.t1 = nn.Linear(d, 4 * d), nn.Linear(4 * d, d)
-        c = cond + d
+        dims = [cond, *cond_mlp]
+        self.encoder = nn.ModuleList(nn.Linear(a, b) for a, b in zip(dims[:-1], dims[1:]))
+        c = dims[-1] + d
         last = len(channels) - 1
         self.down = nn.ModuleList()
         for i, ch in enumerate(channels):
@@ -81,6 +83,8 @@ class Unet1d(nn.Module):
         if hp > h:
             x = F.pad(x, (0, hp - h))
         temb = self.t1(F.mish(self.t0(sinusoidal(tau * 1000.0, self.d))))
+        for l in self.encoder:
+            cond = F.mish(l(cond))
         c = torch.cat([temb, cond], 1)
         skips = []
         for r0, r1, down in self.down:
@@ -104,6 +108,7 @@ def main():
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--channels", default="64,128,256")
     p.add_argument("--horizon", type=int, default=8)
+    p.add_argument("--cond-mlp", default="")
     a = p.parse_args()
     torch.set_num_threads(a.threads)
     torch.manual_seed(0)
@@ -114,7 +119,8 @@ def main():
         y = torch.rand(pool, 7) * 2 - 1
         loss_fn = lambda idx: F.mse_loss(net(x[idx]), y[idx])
     else:
-        net = Unet1d(7, a.input_dim, [int(c) for c in a.channels.split(",")])
+        net = Unet1d(7, a.input_dim, [int(c) for c in a.channels.split(",")],
+                     cond_mlp=[int(c) for c in a.cond_mlp.split(",") if c])
         y = torch.rand(pool, a.horizon, 7) * 2 - 1
 
         def loss_fn(idx):

@@ -3,14 +3,17 @@
 
 use std::path::PathBuf;
 
+use wiresort_env::ObsLayout;
 use wiresort_env::{Action, EnvConfig, WireSortEnv};
-use wiresort_policy::{MlpPolicy, Policy};
+use wiresort_policy::load_policy;
 
 fn main() {
     let a: Vec<String> = std::env::args().skip(1).collect();
-    let mut p = MlpPolicy::load(&PathBuf::from(&a[0]), tch::Device::Cpu).expect("checkpoint");
+    let dir = PathBuf::from(&a[0]);
+    let sticks = wiresort_policy::checkpoint::load_meta(&dir).expect("checkpoint").obs_layout.sticks();
+    let mut p = load_policy(&dir, tch::Device::Cpu, &ObsLayout::new(sticks)).expect("checkpoint");
     let seed: u64 = a.get(1).and_then(|s| s.parse().ok()).unwrap_or(0);
-    let mut env = WireSortEnv::new(EnvConfig::for_sticks(p.meta().obs_layout.sticks())).expect("env");
+    let mut env = WireSortEnv::new(EnvConfig::for_sticks(sticks)).expect("env");
     let mut obs = env.reset(seed).expect("reset");
     p.reset(0);
     for t in 0..200 {

@@ -56,6 +56,29 @@ impl DpfmPolicy {
         Ok(Self { _vs: vs, net, io, chunk, rng: Rng::from_seed(0), queue: VecDeque::new(), device })
     }
 
+    /// Executes `exec` actions per chunk and integrates with `steps` Euler steps instead of the
+    /// trained config (the horizon stays: the network was trained for it); for sweeps.
+    pub fn set_execution(&mut self, exec: Option<usize>, steps: Option<usize>) -> Result<(), PolicyError> {
+        let c = ChunkConfig {
+            exec: exec.unwrap_or(self.chunk.exec),
+            steps: steps.unwrap_or(self.chunk.steps),
+            ..self.chunk
+        };
+        if c.exec == 0 || c.exec > c.horizon || c.steps == 0 {
+            return Err(PolicyError::Invalid(format!(
+                "cannot execute {} of {} actions per chunk with {} Euler steps (need 1 ≤ exec ≤ horizon, steps ≥ 1)",
+                c.exec, c.horizon, c.steps
+            )));
+        }
+        self.chunk = c;
+        Ok(())
+    }
+
+    /// The chunking in use.
+    pub fn chunk(&self) -> ChunkConfig {
+        self.chunk
+    }
+
     /// The input pipeline (metadata, layout check).
     pub fn io(&self) -> &InputPipeline {
         &self.io

@@ -23,11 +23,16 @@ pub struct UnetConfig {
     pub groups: usize,
     /// Width of the sinusoidal τ embedding.
     pub time_embed: usize,
+    /// Hidden widths of a Mish MLP that encodes the policy input before FiLM (empty: the raw
+    /// input feeds FiLM, as in Chi et al.'s low-dimensional setting; also what a checkpoint
+    /// without this field means).
+    #[serde(default)]
+    pub cond_mlp: Vec<usize>,
 }
 
 impl Default for UnetConfig {
     fn default() -> Self {
-        Self { channels: vec![64, 128, 256], kernel: 5, groups: 8, time_embed: 64 }
+        Self { channels: vec![32, 64, 128], kernel: 5, groups: 8, time_embed: 64, cond_mlp: vec![256, 256] }
     }
 }
 
@@ -62,7 +67,13 @@ impl UnetConfig {
     /// training step costs about 3× this per sample (forward + backward).
     pub fn forward_flops(&self, action: usize, cond: usize, horizon: usize) -> f64 {
         let k = self.kernel as f64;
-        let c_film = (cond + self.time_embed) as f64;
+        let mut enc = 0.0;
+        let mut width = cond;
+        for &w in &self.cond_mlp {
+            enc += 2.0 * (width * w) as f64;
+            width = w;
+        }
+        let c_film = (width + self.time_embed) as f64;
         let res = |cin: f64, cout: f64, t: f64| {
             2.0 * (cin * cout * k * t
                 + cout * cout * k * t
@@ -72,7 +83,7 @@ impl UnetConfig {
         let ch: Vec<f64> = self.channels.iter().map(|&c| c as f64).collect();
         let t = |i: usize| (self.padded_horizon(horizon) >> i) as f64;
         let d = self.time_embed as f64;
-        let mut f = 2.0 * (d * 4.0 * d * 2.0);
+        let mut f = enc + 2.0 * (d * 4.0 * d * 2.0);
         for i in 0..ch.len() {
             let cin = if i == 0 { action as f64 } else { ch[i - 1] };
             f += res(cin, ch[i], t(i)) + res(ch[i], ch[i], t(i));
@@ -177,6 +188,7 @@ struct Up {
 /// The conditional 1-D U-Net.
 #[derive(Debug)]
 pub struct Unet1d {
+    encoder: Vec<nn::Linear>,
     time: (nn::Linear, nn::Linear),
     down: Vec<Down>,
     mid: (ResBlock, ResBlock),
@@ -196,7 +208,18 @@ impl Unet1d {
             nn::linear(p / "time" / "l0", d as i64, 4 * d as i64, Default::default()),
             nn::linear(p / "time" / "l1", 4 * d as i64, d as i64, Default::default()),
         );
-        let c = cond + d;
+        let mut width = cond;
+        let encoder = cfg
+            .cond_mlp
+            .iter()
+            .enumerate()
+            .map(|(i, &w)| {
+                let l = nn::linear(p / "encoder" / i, width as i64, w as i64, Default::default());
+                width = w;
+                l
+            })
+            .collect();
+        let c = width + d;
         let ch = &cfg.channels;
         let last = ch.len() - 1;
         let down = (0..ch.len())
@@ -232,7 +255,7 @@ impl Unet1d {
             ConvBlock::new(p / "head" / "block", ch[0], ch[0], cfg),
             nn::conv1d(p / "head" / "out", ch[0] as i64, action as i64, 1, Default::default()),
         );
-        Self { time, down, mid, up, head, cfg: cfg.clone() }
+        Self { encoder, time, down, mid, up, head, cfg: cfg.clone() }
     }
 
     /// Velocity for chunk `a` (B, H, A) at flow time `tau` (B) given conditioning `cond` (B, C).
@@ -245,7 +268,11 @@ impl Unet1d {
         }
         let temb = sinusoidal(&(tau * TAU_SCALE), self.cfg.time_embed);
         let temb = self.time.1.forward(&mish(&self.time.0.forward(&temb)));
-        let c = Tensor::cat(&[temb, cond.to_kind(x.kind())], 1);
+        let mut feat = cond.to_kind(x.kind());
+        for l in &self.encoder {
+            feat = mish(&l.forward(&feat));
+        }
+        let c = Tensor::cat(&[temb, feat], 1);
         let mut skips = Vec::with_capacity(self.down.len());
         for d in &self.down {
             x = d.r1.forward(&d.r0.forward(&x, &c), &c);
@@ -271,7 +298,7 @@ mod tests {
     use tch::Device;
 
     fn cfg() -> UnetConfig {
-        UnetConfig { channels: vec![16, 32, 64], kernel: 5, groups: 8, time_embed: 16 }
+        UnetConfig { channels: vec![16, 32, 64], kernel: 5, groups: 8, time_embed: 16, cond_mlp: vec![24] }
     }
 
     #[test]

@@ -18,7 +18,13 @@ fn tiny(condition: Condition, epochs: usize) -> DpfmConfig {
     DpfmConfig {
         condition,
         model: DpfmModel {
-            unet: UnetConfig { channels: vec![16, 32], kernel: 3, groups: 4, time_embed: 16 },
+            unet: UnetConfig {
+                channels: vec![16, 32],
+                kernel: 3,
+                groups: 4,
+                time_embed: 16,
+                cond_mlp: vec![32],
+            },
             chunk: ChunkConfig { horizon: 5, exec: 2, steps: 3 },
         },
         train: TrainConfig { epochs, batch_size: 64, threads: 1, lr: 1e-3, ..TrainConfig::default() },
@@ -57,6 +63,12 @@ fn same_seed_same_weights_and_samples_and_layout_is_checked() {
         assert_eq!(x, y, "same checkpoint and episode seed, same actions");
         assert_ne!(x, rollout(&mut p, 6), "another episode seed samples other chunks");
         assert!(x.iter().all(|&v| (-1.0..=1.0).contains(&f32::from_bits(v))));
+        // Executing fewer actions per chunk re-plans more often: other actions from step E on.
+        p.set_execution(Some(1), None).unwrap();
+        let z = rollout(&mut p, 5);
+        assert_eq!(z[..7], x[..7], "the first action comes from the same first chunk");
+        assert_ne!(z, x);
+        assert!(p.set_execution(Some(6), None).is_err(), "exec beyond the horizon of 5");
         let e = load_policy(&a, Device::Cpu, &ObsLayout::new(2)).unwrap_err().to_string();
         assert!(e.contains("expects observations of 60 values") && e.contains("gives 70"), "{e}");
     }

@@ -61,6 +61,9 @@ pub struct BenchTrainArgs {
     /// U-Net channels per level.
     #[arg(long, value_delimiter = ',', default_value = "64,128,256")]
     channels: Vec<usize>,
+    /// U-Net input-encoder widths (none by default).
+    #[arg(long, value_delimiter = ',')]
+    cond_mlp: Vec<usize>,
     /// U-Net chunk horizon.
     #[arg(long, default_value_t = 8)]
     horizon: usize,
@@ -75,7 +78,11 @@ pub fn train(args: &BenchTrainArgs) -> Result<()> {
     let net = match args.net {
         NetArg::Mlp => BenchNet::Mlp(Default::default()),
         NetArg::Unet => {
-            let unet = wiresort_policy::UnetConfig { channels: args.channels.clone(), ..Default::default() };
+            let unet = wiresort_policy::UnetConfig {
+                channels: args.channels.clone(),
+                cond_mlp: args.cond_mlp.clone(),
+                ..Default::default()
+            };
             unet.validate().map_err(anyhow::Error::msg)?;
             BenchNet::Unet { unet, horizon: args.horizon }
         }

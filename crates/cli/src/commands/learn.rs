@@ -9,7 +9,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use wiresort_eval::{Actor, EvalError, evaluate};
 use wiresort_policy::{
-    BcConfig, ChunkConfig, Condition, DpfmConfig, DpfmModel, EpochMetrics, NormKind, TrainConfig,
+    BcConfig, ChunkConfig, Condition, DpfmConfig, DpfmModel, DpfmPolicy, EpochMetrics, NormKind, TrainConfig,
     TrainReport, UnetConfig, load_policy, train_bc, train_dpfm,
 };
 
@@ -176,9 +176,14 @@ pub struct TrainDpfmArgs {
     /// (the study: h8_e4_i20 for N=1, h4_e1_i10 for N=2).
     #[arg(long, default_value = "h8_e4_i20")]
     config: ChunkConfig,
-    /// U-Net channels per level, comma separated (Chi et al.: 256,512,1024).
-    #[arg(long, value_delimiter = ',', default_value = "64,128,256")]
+    /// U-Net channels per level, comma separated (Chi et al.: 256,512,1024; measured trade-offs in
+    /// docs/results.md).
+    #[arg(long, value_delimiter = ',', default_value = "32,64,128")]
     channels: Vec<usize>,
+    /// Hidden widths of the Mish MLP encoding the policy input before FiLM, comma separated
+    /// (`none`: the raw input feeds FiLM as in Chi et al.).
+    #[arg(long, value_delimiter = ',', default_value = "256,256", value_parser = parse_width)]
+    cond_mlp: Vec<Option<usize>>,
     /// Truncate training chunks at phase boundaries (masked out of the loss).
     #[arg(long)]
     stop_at_boundary: bool,
@@ -210,6 +215,12 @@ pub struct EvalArgs {
     /// Parallel workers (0: one per core).
     #[arg(long, default_value_t = 0)]
     workers: usize,
+    /// DPFM only: execute this many actions per chunk instead of the trained E.
+    #[arg(long, requires = "checkpoint")]
+    exec: Option<usize>,
+    /// DPFM only: Euler steps per chunk instead of the trained I.
+    #[arg(long, requires = "checkpoint")]
+    euler_steps: Option<usize>,
     /// Also write the report to this JSON file.
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
@@ -226,6 +237,13 @@ pub fn bc(args: &TrainBcArgs) -> Result<()> {
     c.run(|device, on_epoch| train_bc(&c.dataset, &c.out, &cfg, device, c.resume, on_epoch))
 }
 
+fn parse_width(s: &str) -> Result<Option<usize>, String> {
+    if s == "none" {
+        return Ok(None);
+    }
+    s.parse().map(Some).map_err(|_| format!("`{s}` is not a width (or `none`)"))
+}
+
 /// Trains DPFM-BC.
 pub fn dpfm(args: &TrainDpfmArgs) -> Result<()> {
     let c = &args.common;
@@ -234,7 +252,11 @@ pub fn dpfm(args: &TrainDpfmArgs) -> Result<()> {
         condition: c.condition(),
         norm: c.norm(),
         model: DpfmModel {
-            unet: UnetConfig { channels: args.channels.clone(), ..d.model.unet.clone() },
+            unet: UnetConfig {
+                channels: args.channels.clone(),
+                cond_mlp: args.cond_mlp.iter().flatten().copied().collect(),
+                ..d.model.unet.clone()
+            },
             chunk: args.config,
         },
         stop_at_boundary: args.stop_at_boundary,
@@ -254,7 +276,15 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
             cfg.sticks = meta.obs_layout.sticks();
             cfg.init_regions = None;
             cfg.goal_regions = None;
-            (cfg, format!("{} ({})", dir.display(), meta.condition.name()))
+            let overrides = match (args.exec, args.euler_steps) {
+                (None, None) => String::new(),
+                (e, i) => format!(
+                    ", exec {}, Euler steps {}",
+                    e.map_or("as trained".into(), |v| v.to_string()),
+                    i.map_or("as trained".into(), |v| v.to_string())
+                ),
+            };
+            (cfg, format!("{} ({}{overrides})", dir.display(), meta.condition.name()))
         }
         (None, Some(_)) => (args.task.load()?, format!("oracle ({:?} order)", args.order).to_lowercase()),
         (None, None) => bail!("give --checkpoint RUN_DIR or --policy oracle"),
@@ -265,8 +295,14 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     let make_actor = || -> Result<Actor, EvalError> {
         match &args.checkpoint {
             Some(dir) => {
-                let p = load_policy(dir, tch::Device::Cpu, &wiresort_env::ObsLayout::new(sticks))?;
-                Ok(Actor::Learned(p))
+                let layout = wiresort_env::ObsLayout::new(sticks);
+                if args.exec.is_none() && args.euler_steps.is_none() {
+                    return Ok(Actor::Learned(load_policy(dir, tch::Device::Cpu, &layout)?));
+                }
+                let mut p = DpfmPolicy::load(dir, tch::Device::Cpu)?;
+                p.io().check_layout(&layout)?;
+                p.set_execution(args.exec, args.euler_steps)?;
+                Ok(Actor::Learned(Box::new(p)))
             }
             // Random/paired order: episodes cycle through the permutations.
             None if order_mode == wiresort_oracle::OrderMode::Fixed => {
