@@ -4,11 +4,14 @@
 use std::path::PathBuf;
 
 use wiresort_dataset::DemoFile;
-use wiresort_policy::{MlpPolicy, Policy};
+use wiresort_env::ObsLayout;
+use wiresort_policy::load_policy;
 
 fn main() {
     let a: Vec<String> = std::env::args().skip(1).collect();
-    let mut p = MlpPolicy::load(&PathBuf::from(&a[0]), tch::Device::Cpu).expect("checkpoint");
+    let dir = PathBuf::from(&a[0]);
+    let sticks = wiresort_policy::checkpoint::load_meta(&dir).expect("checkpoint").obs_layout.sticks();
+    let mut p = load_policy(&dir, tch::Device::Cpu, &ObsLayout::new(sticks)).expect("checkpoint");
     let f = DemoFile::open(&PathBuf::from(&a[1])).expect("dataset");
     for name in f.mask("valid").expect("mask").iter().take(3) {
         let i = f.names().iter().position(|n| n == name).expect("demo");
