@@ -97,6 +97,8 @@ struct DpfmObjective {
     net: Unet1d,
     ema_vs: nn::VarStore,
     ema_net: Unet1d,
+    /// (EMA variable, live variable) pairs, sharing storage with the two var stores.
+    ema_pairs: Vec<(Tensor, Tensor)>,
     ema_decay: f64,
     updates: u64,
     /// Training inputs (N, D'), chunks (N, H, 7), masks (N, H).
@@ -128,10 +130,9 @@ impl Objective for DpfmObjective {
         self.updates += 1;
         let n = self.updates as f64;
         let decay = self.ema_decay.min((1.0 + n) / (10.0 + n));
-        let live = self.vs.variables();
         tch::no_grad(|| {
-            for (k, mut e) in self.ema_vs.variables() {
-                let _ = e.lerp_(&live[&k], 1.0 - decay);
+            for (e, live) in &mut self.ema_pairs {
+                let _ = e.lerp_(live, 1.0 - decay);
             }
         });
     }
@@ -228,6 +229,8 @@ pub fn train_dpfm(
     let ((vs, net), (mut ema_vs, ema_net)) = cfg.train.seeded_init(|| (build(), build()));
     ema_vs.copy(&vs)?;
     ema_vs.freeze();
+    let live = vs.variables();
+    let ema_pairs = ema_vs.variables().into_iter().map(|(k, e)| (e, live[&k].shallow_clone())).collect();
     let meta = CheckpointMeta::new(
         ModelConfig::Dpfm(cfg.model.clone()),
         cfg.condition,
@@ -256,6 +259,7 @@ pub fn train_dpfm(
         valid,
         vs,
         net,
+        ema_pairs,
         ema_vs,
         ema_net,
         ema_decay: cfg.ema_decay,
@@ -264,11 +268,4 @@ pub fn train_dpfm(
     };
     let config = serde_json::to_value(cfg).map_err(|e| PolicyError::Invalid(e.to_string()))?;
     fit(run_dir, &cfg.train, &config, &mut obj, resume, on_epoch)
-}
-
-/// Number of scalar parameters of a U-Net for `cond`-dimensional inputs.
-pub fn unet_parameters(unet: &UnetConfig, cond: usize) -> usize {
-    let vs = nn::VarStore::new(Device::Cpu);
-    let _net = Unet1d::new(&vs.root(), 7, cond, unet);
-    vs.variables().values().map(|t| t.numel()).sum()
 }

@@ -74,11 +74,6 @@ impl DpfmPolicy {
         Ok(())
     }
 
-    /// The chunking in use.
-    pub fn chunk(&self) -> ChunkConfig {
-        self.chunk
-    }
-
     /// The input pipeline (metadata, layout check).
     pub fn io(&self) -> &InputPipeline {
         &self.io
