@@ -1,37 +1,52 @@
 //! Closed-loop trace of a BC checkpoint (debugging aid):
-//! `cargo run --release -p wiresort-policy --example closedloop -- RUN_DIR SEED`.
+//! `cargo run --release -p wiresort-policy --example closedloop -- RUN_DIR SEED [EVERY] [STEPS]`.
+//!
+//! Prints every EVERY-th step (default 5, up to STEPS, default 500): grip-site position and yaw,
+//! finger opening, each stick's position and yaw, the phase tracker's (phase, active stick) and
+//! the policy's action.
 
 use std::path::PathBuf;
 
 use wiresort_env::ObsLayout;
 use wiresort_env::{Action, EnvConfig, WireSortEnv};
+use wiresort_oracle::{OracleConfig, PhaseTracker};
 use wiresort_policy::load_policy;
+
+fn yaw(q: [f64; 4]) -> f64 {
+    (2.0 * (q[0] * q[3] + q[1] * q[2])).atan2(1.0 - 2.0 * (q[2] * q[2] + q[3] * q[3]))
+}
 
 fn main() {
     let a: Vec<String> = std::env::args().skip(1).collect();
     let dir = PathBuf::from(&a[0]);
+    let arg = |i: usize, d: u64| a.get(i).and_then(|s| s.parse().ok()).unwrap_or(d);
+    let (seed, every, steps) = (arg(1, 0), arg(2, 5) as usize, arg(3, 500) as usize);
     let sticks = wiresort_policy::checkpoint::load_meta(&dir).expect("checkpoint").obs_layout.sticks();
     let mut p = load_policy(&dir, tch::Device::Cpu, &ObsLayout::new(sticks)).expect("checkpoint");
-    let seed: u64 = a.get(1).and_then(|s| s.parse().ok()).unwrap_or(0);
-    let mut env = WireSortEnv::new(EnvConfig::for_sticks(sticks)).expect("env");
+    let cfg = EnvConfig::for_sticks(sticks);
+    let mut env = WireSortEnv::new(cfg.clone()).expect("env");
+    let mut tracker = PhaseTracker::new(OracleConfig::default(), ObsLayout::new(sticks), cfg.goal_yaw, None);
     let mut obs = env.reset(seed).expect("reset");
     p.reset(0);
-    for t in 0..200 {
+    for t in 0..steps {
+        let (phase, active) = tracker.update(&obs).expect("tracker");
         let act = p.act(&obs).expect("act");
         let s = env.privileged();
-        if t % 5 == 0 || (34..46).contains(&t) {
-            let fh = s.eef_mat[3].atan2(s.eef_mat[0]);
-            let q = s.sticks[0].quat;
-            let sy = (2.0 * (q[0] * q[3] + q[1] * q[2])).atan2(1.0 - 2.0 * (q[2] * q[2] + q[3] * q[3]));
+        if t % every == 0 {
+            let st: Vec<String> = s
+                .sticks
+                .iter()
+                .map(|k| format!("({:+.3},{:+.3},{:.3} {:+.2})", k.pos[0], k.pos[1], k.pos[2], yaw(k.quat)))
+                .collect();
             println!(
-                "{t:>3} eef ({:+.3},{:+.3},{:.3}) fh {:+.2} stick ({:+.3},{:+.3}) yaw {:+.2} a [{}]",
+                "{t:>3} eef ({:+.3},{:+.3},{:.3} {:+.2}) w {:.3} {} s{active} sticks {} a [{}]",
                 s.eef_pos[0],
                 s.eef_pos[1],
                 s.eef_pos[2],
-                fh,
-                s.sticks[0].pos[0],
-                s.sticks[0].pos[1],
-                sy,
+                s.eef_mat[3].atan2(s.eef_mat[0]),
+                s.gripper_width,
+                phase.name(),
+                st.join(" "),
                 act.iter().map(|x| format!("{x:+.2}")).collect::<Vec<_>>().join(" ")
             );
         }

@@ -20,6 +20,20 @@ use crate::flow::euler_sample;
 use crate::policy::{InputPipeline, Policy, load_weights};
 use crate::unet::Unet1d;
 
+/// Where the initial noise a₀ (H, 7) of each re-plan comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NoiseMode {
+    /// A fresh draw from the episode's seeded stream at every re-plan (the sampler as trained).
+    #[default]
+    Fresh,
+    /// One draw per episode, reused at every re-plan: the chunk becomes a deterministic, smooth
+    /// function of the observation, so consecutive re-plans cannot switch between modes.
+    Episode,
+    /// a₀ = 0 at every re-plan (the flow from the mean of the prior).
+    Zero,
+}
+
 /// DPFM-BC policy loaded from a checkpoint directory.
 pub struct DpfmPolicy {
     _vs: nn::VarStore,
@@ -29,6 +43,9 @@ pub struct DpfmPolicy {
     rng: Rng,
     queue: VecDeque<[f32; 7]>,
     device: Device,
+    noise_mode: NoiseMode,
+    /// The episode's draw under [`NoiseMode::Episode`] (H·7 values), made at the first re-plan.
+    episode_noise: Option<Vec<f32>>,
 }
 
 impl std::fmt::Debug for DpfmPolicy {
@@ -53,7 +70,17 @@ impl DpfmPolicy {
         let mut vs = nn::VarStore::new(device);
         let net = Unet1d::new(&vs.root(), 7, io.input_dim(), &unet);
         load_weights(&mut vs, dir)?;
-        Ok(Self { _vs: vs, net, io, chunk, rng: Rng::from_seed(0), queue: VecDeque::new(), device })
+        Ok(Self {
+            _vs: vs,
+            net,
+            io,
+            chunk,
+            rng: Rng::from_seed(0),
+            queue: VecDeque::new(),
+            device,
+            noise_mode: NoiseMode::Fresh,
+            episode_noise: None,
+        })
     }
 
     /// Executes `exec` actions per chunk and integrates with `steps` Euler steps instead of the
@@ -74,6 +101,24 @@ impl DpfmPolicy {
         Ok(())
     }
 
+    /// Chooses where each re-plan's initial noise comes from (default [`NoiseMode::Fresh`]).
+    pub fn set_noise(&mut self, mode: NoiseMode) {
+        self.noise_mode = mode;
+        self.episode_noise = None;
+    }
+
+    /// The initial noise a₀ of the next re-plan (H·7 values).
+    fn next_noise(&mut self) -> Vec<f32> {
+        let n = self.chunk.horizon * 7;
+        let rng = &mut self.rng;
+        let mut draw = || (0..n).map(|_| rng.normal() as f32).collect::<Vec<f32>>();
+        match self.noise_mode {
+            NoiseMode::Fresh => draw(),
+            NoiseMode::Episode => self.episode_noise.get_or_insert_with(draw).clone(),
+            NoiseMode::Zero => vec![0.0; n],
+        }
+    }
+
     /// The input pipeline (metadata, layout check).
     pub fn io(&self) -> &InputPipeline {
         &self.io
@@ -82,7 +127,7 @@ impl DpfmPolicy {
     /// Samples one chunk for normalised input `x` (D'): (H) actions, de-normalised.
     pub fn sample_chunk(&mut self, x: &[f32]) -> Result<Vec<[f32; 7]>, PolicyError> {
         let h = self.chunk.horizon;
-        let noise: Vec<f32> = (0..h * 7).map(|_| self.rng.normal() as f32).collect();
+        let noise = self.next_noise();
         let out = tch::no_grad(|| {
             let a0 = Tensor::from_slice(&noise).view([1, h as i64, 7]).to_device(self.device);
             let cond = Tensor::from_slice(x).view([1, x.len() as i64]).to_device(self.device);
@@ -99,6 +144,7 @@ impl Policy for DpfmPolicy {
         self.io.reset();
         self.queue.clear();
         self.rng = Rng::from_seed(seed);
+        self.episode_noise = None;
     }
 
     fn act(&mut self, obs: &[f32]) -> Result<[f32; 7], PolicyError> {

@@ -28,7 +28,7 @@ pub use checkpoint::CheckpointMeta;
 pub use chunks::ChunkConfig;
 pub use condition::Condition;
 pub use dpfm::{DpfmConfig, DpfmModel, train_dpfm};
-pub use dpfm_policy::DpfmPolicy;
+pub use dpfm_policy::{DpfmPolicy, NoiseMode};
 pub use error::PolicyError;
 pub use fit::{EpochMetrics, TrainConfig, TrainReport};
 pub use mlp::{Mlp, MlpConfig};

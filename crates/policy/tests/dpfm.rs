@@ -10,8 +10,8 @@ use common::{dataset, dir};
 use tch::Device;
 use wiresort_env::ObsLayout;
 use wiresort_policy::{
-    ChunkConfig, Condition, DpfmConfig, DpfmModel, DpfmPolicy, Policy, TrainConfig, UnetConfig, load_policy,
-    train_dpfm,
+    ChunkConfig, Condition, DpfmConfig, DpfmModel, DpfmPolicy, NoiseMode, Policy, TrainConfig, UnetConfig,
+    load_policy, train_dpfm,
 };
 
 fn tiny(condition: Condition, epochs: usize) -> DpfmConfig {
@@ -69,6 +69,22 @@ fn same_seed_same_weights_and_samples_and_layout_is_checked() {
         assert_eq!(z[..7], x[..7], "the first action comes from the same first chunk");
         assert_ne!(z, x);
         assert!(p.set_execution(Some(6), None).is_err(), "exec beyond the horizon of 5");
+        p.set_execution(Some(2), None).unwrap();
+        // Noise modes: one draw per episode makes re-plans at a repeated observation repeat the
+        // chunk; a₀ = 0 makes the policy independent of the episode seed.
+        let still = |p: &mut DpfmPolicy, seed: u64| -> Vec<[f32; 7]> {
+            p.reset(seed);
+            let obs: Vec<f32> = (0..60).map(|i| (i as f32 * 0.37).sin()).collect();
+            (0..4).map(|_| p.act(&obs).unwrap()).collect()
+        };
+        let fresh = still(&mut p, 5);
+        assert_ne!(fresh[..2], fresh[2..], "fresh noise: another chunk at the second re-plan");
+        p.set_noise(NoiseMode::Episode);
+        let ep = still(&mut p, 5);
+        assert_eq!(ep[..2], ep[2..], "episode noise: the same chunk again");
+        assert_ne!(ep, still(&mut p, 6));
+        p.set_noise(NoiseMode::Zero);
+        assert_eq!(still(&mut p, 5), still(&mut p, 6), "zero noise ignores the seed");
         let e = load_policy(&a, Device::Cpu, &ObsLayout::new(2)).unwrap_err().to_string();
         assert!(e.contains("expects observations of 60 values") && e.contains("gives 70"), "{e}");
     }

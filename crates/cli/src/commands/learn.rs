@@ -9,8 +9,8 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use wiresort_eval::{Actor, EvalError, evaluate};
 use wiresort_policy::{
-    BcConfig, ChunkConfig, Condition, DpfmConfig, DpfmModel, DpfmPolicy, EpochMetrics, NormKind, TrainConfig,
-    TrainReport, UnetConfig, load_policy, train_bc, train_dpfm,
+    BcConfig, ChunkConfig, Condition, DpfmConfig, DpfmModel, DpfmPolicy, EpochMetrics, NoiseMode, NormKind,
+    TrainConfig, TrainReport, UnetConfig, load_policy, train_bc, train_dpfm,
 };
 
 use super::oracle::{Order, episode_bar};
@@ -221,12 +221,34 @@ pub struct EvalArgs {
     /// DPFM only: Euler steps per chunk instead of the trained I.
     #[arg(long, requires = "checkpoint")]
     euler_steps: Option<usize>,
+    /// DPFM only: initial noise of each re-plan: `fresh` (a new draw, as trained), `episode`
+    /// (one draw reused for the whole episode), `zero`.
+    #[arg(long, value_enum, requires = "checkpoint")]
+    noise: Option<Noise>,
     /// Also write the report to this JSON file.
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
     /// Print JSON.
     #[arg(long)]
     json: bool,
+}
+
+/// CLI mirror of [`NoiseMode`].
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum Noise {
+    Fresh,
+    Episode,
+    Zero,
+}
+
+impl From<Noise> for NoiseMode {
+    fn from(n: Noise) -> Self {
+        match n {
+            Noise::Fresh => NoiseMode::Fresh,
+            Noise::Episode => NoiseMode::Episode,
+            Noise::Zero => NoiseMode::Zero,
+        }
+    }
 }
 
 /// Trains MLP-BC.
@@ -276,12 +298,13 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
             cfg.sticks = meta.obs_layout.sticks();
             cfg.init_regions = None;
             cfg.goal_regions = None;
-            let overrides = match (args.exec, args.euler_steps) {
-                (None, None) => String::new(),
-                (e, i) => format!(
-                    ", exec {}, Euler steps {}",
+            let overrides = match (args.exec, args.euler_steps, args.noise) {
+                (None, None, None) => String::new(),
+                (e, i, n) => format!(
+                    ", exec {}, Euler steps {}, noise {}",
                     e.map_or("as trained".into(), |v| v.to_string()),
-                    i.map_or("as trained".into(), |v| v.to_string())
+                    i.map_or("as trained".into(), |v| v.to_string()),
+                    n.map_or("fresh".into(), |v| format!("{v:?}").to_lowercase())
                 ),
             };
             (cfg, format!("{} ({}{overrides})", dir.display(), meta.condition.name()))
@@ -296,12 +319,13 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         match &args.checkpoint {
             Some(dir) => {
                 let layout = wiresort_env::ObsLayout::new(sticks);
-                if args.exec.is_none() && args.euler_steps.is_none() {
+                if args.exec.is_none() && args.euler_steps.is_none() && args.noise.is_none() {
                     return Ok(Actor::Learned(load_policy(dir, tch::Device::Cpu, &layout)?));
                 }
                 let mut p = DpfmPolicy::load(dir, tch::Device::Cpu)?;
                 p.io().check_layout(&layout)?;
                 p.set_execution(args.exec, args.euler_steps)?;
+                p.set_noise(args.noise.map_or(NoiseMode::Fresh, NoiseMode::from));
                 Ok(Actor::Learned(Box::new(p)))
             }
             // Random/paired order: episodes cycle through the permutations.
