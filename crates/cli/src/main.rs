@@ -37,6 +37,9 @@ enum Command {
     /// Train a policy from demonstrations.
     #[command(subcommand)]
     Train(TrainCommand),
+    /// Run a grid of trainings and summarise each point's final success.
+    #[command(subcommand)]
+    Sweep(SweepCommand),
     /// Evaluate a trained policy (or the expert) on held-out seeds.
     Eval(commands::learn::EvalArgs),
     /// Run the scripted 8-phase expert and report its success, lengths, phase durations and
@@ -74,6 +77,17 @@ enum TrainCommand {
     /// DPFM-BC: flow-matching action chunks with a conditional 1-D temporal U-Net (EMA weights,
     /// Euler sampling; configs `hH_eE_iI`).
     Dpfm(commands::learn::TrainDpfmArgs),
+    /// Residual TD3 on a frozen BC policy: a = clip(a_base + α·π(s, a_base)), critic ensemble,
+    /// n-step returns, demos mixed into every batch.
+    Residual(commands::rl::TrainResidualArgs),
+    /// SAC learning the whole action, replay seeded with the same demonstrations.
+    Sac(commands::rl::TrainSacArgs),
+}
+
+#[derive(Subcommand, Debug)]
+enum SweepCommand {
+    /// Residual TD3 over a grid of residual scales × offline fractions (one run dir each).
+    Residual(commands::rl::SweepResidualArgs),
 }
 
 #[derive(Subcommand, Debug)]
@@ -135,6 +149,9 @@ fn run(cli: Cli) -> Result<()> {
         Command::Dataset(DatasetCommand::Chunks(a)) => commands::dataset::chunks(&a),
         Command::Train(TrainCommand::Bc(a)) => commands::learn::bc(&a),
         Command::Train(TrainCommand::Dpfm(a)) => commands::learn::dpfm(&a),
+        Command::Train(TrainCommand::Residual(a)) => commands::rl::residual(&a),
+        Command::Train(TrainCommand::Sac(a)) => commands::rl::sac(&a),
+        Command::Sweep(SweepCommand::Residual(a)) => commands::rl::sweep(&a),
         Command::Eval(a) => commands::learn::eval(&a),
         Command::Oracle(OracleCommand::Stats(a)) => commands::oracle::stats(&a),
         Command::Demo(a) => commands::demo::run(&a),

@@ -140,6 +140,10 @@ impl DpfmPolicy {
 }
 
 impl Policy for DpfmPolicy {
+    fn action_norm(&self) -> &crate::normalizer::Normalizer {
+        &self.io.meta.action_norm
+    }
+
     fn reset(&mut self, seed: u64) {
         self.io.reset();
         self.queue.clear();

@@ -73,12 +73,19 @@ impl TrainConfig {
     /// the `init` substream, under a process-wide lock so concurrent runs cannot interleave their
     /// draws; sets the intra-op thread count.
     pub fn seeded_init<T>(&self, build: impl FnOnce() -> T) -> T {
-        static INIT: std::sync::Mutex<()> = std::sync::Mutex::new(());
-        let _guard = INIT.lock().unwrap_or_else(|e| e.into_inner());
-        tch::set_num_threads(self.threads.max(1) as i32);
-        tch::manual_seed(Rng::substream(self.seed, "init", &[]).next_u64() as i64);
-        build()
+        seeded_init(self.seed, self.threads, build)
     }
+}
+
+/// Runs `build` (which creates networks) with libtorch's global generator seeded from the `init`
+/// substream of `seed`, under a process-wide lock so concurrent runs cannot interleave their
+/// draws; sets the intra-op thread count to `threads`.
+pub fn seeded_init<T>(seed: u64, threads: usize, build: impl FnOnce() -> T) -> T {
+    static INIT: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _guard = INIT.lock().unwrap_or_else(|e| e.into_inner());
+    tch::set_num_threads(threads.max(1) as i32);
+    tch::manual_seed(Rng::substream(seed, "init", &[]).next_u64() as i64);
+    build()
 }
 
 /// One epoch's metrics (a line of `metrics.jsonl`).
@@ -214,8 +221,13 @@ fn load_state(path: &Path, obj: &mut dyn Objective, opt: &mut AdamW) -> Result<P
     Ok(p)
 }
 
-/// Writes `config` to `dir/config.json`, or, when resuming, checks it equals the stored one.
-fn write_or_check_config(dir: &Path, config: &serde_json::Value, resume: bool) -> Result<(), PolicyError> {
+/// Writes `config` to `dir/config.json`, or, when resuming, checks it equals the stored one (the
+/// error lists the differing fields).
+pub fn write_or_check_config(
+    dir: &Path,
+    config: &serde_json::Value,
+    resume: bool,
+) -> Result<(), PolicyError> {
     let path = dir.join("config.json");
     if resume {
         let text = std::fs::read_to_string(&path).map_err(io(&path))?;

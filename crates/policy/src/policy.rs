@@ -21,6 +21,8 @@ pub trait Policy: Send + std::fmt::Debug {
     fn reset(&mut self, seed: u64);
     /// The action for observation `obs` (one per control step, in order).
     fn act(&mut self, obs: &[f32]) -> Result<[f32; 7], PolicyError>;
+    /// The normaliser of the network's action space (residual RL corrects actions there).
+    fn action_norm(&self) -> &crate::normalizer::Normalizer;
 }
 
 /// What every learned policy does to an observation before its network: check the layout,
@@ -146,6 +148,10 @@ impl MlpPolicy {
 }
 
 impl Policy for MlpPolicy {
+    fn action_norm(&self) -> &crate::normalizer::Normalizer {
+        &self.io.meta.action_norm
+    }
+
     fn reset(&mut self, _seed: u64) {
         self.io.reset();
     }

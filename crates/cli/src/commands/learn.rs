@@ -292,6 +292,26 @@ pub fn dpfm(args: &TrainDpfmArgs) -> Result<()> {
 /// Evaluates a checkpoint or the expert.
 pub fn eval(args: &EvalArgs) -> Result<()> {
     let (env_cfg, label) = match (&args.checkpoint, &args.policy) {
+        (Some(dir), _) if wiresort_rl::is_rl_run(dir) => {
+            let meta = wiresort_rl::policy::load_meta(dir)?;
+            if args.exec.is_some() || args.euler_steps.is_some() || args.noise.is_some() {
+                bail!("--exec/--euler-steps/--noise apply to DPFM checkpoints, not to RL runs");
+            }
+            let mut cfg = args.task.load()?;
+            cfg.sticks = meta.obs_layout.sticks();
+            cfg.init_regions = None;
+            cfg.goal_regions = None;
+            (
+                cfg,
+                format!(
+                    "{} ({:?}, α {}, {} env steps)",
+                    dir.display(),
+                    meta.algo,
+                    meta.alpha,
+                    meta.env_steps
+                ),
+            )
+        }
         (Some(dir), _) => {
             let meta = wiresort_policy::checkpoint::load_meta(dir)?;
             let mut cfg = args.task.load()?;
@@ -319,6 +339,11 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         match &args.checkpoint {
             Some(dir) => {
                 let layout = wiresort_env::ObsLayout::new(sticks);
+                if wiresort_rl::is_rl_run(dir) {
+                    let p = wiresort_rl::RlPolicy::load(dir, tch::Device::Cpu, &layout)
+                        .map_err(|e| EvalError::Setup(e.to_string()))?;
+                    return Ok(Actor::Learned(Box::new(p)));
+                }
                 if args.exec.is_none() && args.euler_steps.is_none() && args.noise.is_none() {
                     return Ok(Actor::Learned(load_policy(dir, tch::Device::Cpu, &layout)?));
                 }

@@ -6,3 +6,4 @@ pub mod demo;
 pub mod env;
 pub mod learn;
 pub mod oracle;
+pub mod rl;

@@ -1,0 +1,316 @@
+//! `train residual`, `train sac`, `sweep residual`.
+
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use wiresort_env::RewardMode;
+use wiresort_rl::{Algo, Precision, Record, RlConfig, RunSpec, train};
+
+use super::learn::DeviceArg;
+
+/// Starting point of the hyper-parameters.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Preset {
+    /// Sized for 2 CPU cores: 2×256 networks, batch 256, 1 critic update per step, bf16.
+    Cpu,
+    /// The study's settings: 2×512, batch 512, 4 critic updates per step, actor lr 5e-6,
+    /// 15k warm-up, 466k steps.
+    Study,
+}
+
+/// Reward on the command line.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RewardArg {
+    /// −Σ(position error + 0.1·yaw error) + 50 on success.
+    Shaped,
+    /// 50 on success only.
+    Sparse,
+}
+
+/// Precision on the command line.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PrecisionArg {
+    /// f32 matmuls.
+    F32,
+    /// bf16 matmuls (f32 master weights).
+    Bf16,
+}
+
+/// Options shared by the RL commands. Values apply in this order: `--preset`, then `--config`
+/// (a JSON object with any of the config's fields), then the individual flags.
+#[derive(Args, Debug, Clone)]
+pub struct RlArgs {
+    /// Demonstrations (offline replay half and observation normaliser).
+    #[arg(long, value_name = "FILE")]
+    pub dataset: PathBuf,
+    /// Run directory (config.json, metrics.jsonl, rl_policy.json, actor.safetensors, base/,
+    /// train_state.*); for `sweep`, the directory holding one run dir per grid point.
+    #[arg(long, value_name = "RUN_DIR")]
+    pub out: PathBuf,
+    /// Hyper-parameter preset.
+    #[arg(long, value_enum, default_value_t = Preset::Cpu)]
+    pub preset: Preset,
+    /// JSON file overriding preset fields (unknown fields are an error).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Total env steps.
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Residual scale α.
+    #[arg(long)]
+    pub alpha: Option<f64>,
+    /// Fraction of each batch from the demonstrations.
+    #[arg(long)]
+    pub offline_frac: Option<f64>,
+    /// Reward.
+    #[arg(long, value_enum)]
+    pub reward: Option<RewardArg>,
+    /// Parallel environments.
+    #[arg(long)]
+    pub envs: Option<usize>,
+    /// Critic updates per env step.
+    #[arg(long)]
+    pub critic_updates: Option<usize>,
+    /// Minibatch size.
+    #[arg(long)]
+    pub batch_size: Option<usize>,
+    /// Hidden widths, e.g. `512,512`.
+    #[arg(long, value_delimiter = ',')]
+    pub hidden: Option<Vec<usize>>,
+    /// Matmul precision.
+    #[arg(long, value_enum)]
+    pub precision: Option<PrecisionArg>,
+    /// Critic-only warm-up (env steps).
+    #[arg(long)]
+    pub warmup_steps: Option<u64>,
+    /// Evaluate every this many env steps (0: never).
+    #[arg(long)]
+    pub eval_every: Option<u64>,
+    /// Episodes per periodic evaluation.
+    #[arg(long)]
+    pub eval_episodes: Option<usize>,
+    /// Save the resumable state after this many env steps (at the next episode boundary).
+    #[arg(long)]
+    pub checkpoint_every: Option<u64>,
+    /// Log a metrics record every this many env steps.
+    #[arg(long)]
+    pub log_every: Option<u64>,
+    /// Run seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// libtorch threads.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Continue the interrupted run in --out from its last checkpoint (same config).
+    #[arg(long)]
+    pub resume: bool,
+    /// Where to train.
+    #[arg(long, value_enum, default_value_t = DeviceArg::Auto)]
+    pub device: DeviceArg,
+}
+
+impl RlArgs {
+    /// The resolved config for `algo`.
+    pub fn config(&self, algo: Algo) -> Result<RlConfig> {
+        let preset = match (algo, self.preset) {
+            (Algo::Sac, _) => RlConfig::sac(),
+            (_, Preset::Cpu) => RlConfig::cpu(),
+            (_, Preset::Study) => RlConfig::study(),
+        };
+        let mut c = match &self.config {
+            None => preset,
+            Some(path) => {
+                let text =
+                    std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+                let over: serde_json::Value =
+                    serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
+                let Some(over) = over.as_object() else {
+                    bail!("{}: expected a JSON object", path.display())
+                };
+                let mut v = serde_json::to_value(&preset)?;
+                for (k, x) in over {
+                    v[k] = x.clone();
+                }
+                serde_json::from_value(v).with_context(|| format!("{}: invalid RL config", path.display()))?
+            }
+        };
+        macro_rules! set {
+            ($($f:ident),*) => { $(if let Some(v) = self.$f.clone() { c.$f = v; })* };
+        }
+        set!(
+            steps,
+            alpha,
+            offline_frac,
+            envs,
+            critic_updates,
+            batch_size,
+            hidden,
+            warmup_steps,
+            eval_every,
+            eval_episodes,
+            checkpoint_every,
+            log_every,
+            seed,
+            threads
+        );
+        if let Some(r) = self.reward {
+            c.reward = match r {
+                RewardArg::Shaped => RewardMode::Shaped,
+                RewardArg::Sparse => RewardMode::Sparse,
+            };
+        }
+        if let Some(p) = self.precision {
+            c.precision = match p {
+                PrecisionArg::F32 => Precision::F32,
+                PrecisionArg::Bf16 => Precision::Bf16,
+            };
+        }
+        c.validate()?;
+        Ok(c)
+    }
+}
+
+/// Arguments of `train residual`.
+#[derive(Args, Debug)]
+pub struct TrainResidualArgs {
+    /// Frozen base policy (an MLP-BC or DPFM-BC run dir); copied into RUN_DIR/base.
+    #[arg(long, value_name = "RUN_DIR")]
+    pub base: PathBuf,
+    #[command(flatten)]
+    pub rl: RlArgs,
+}
+
+/// Arguments of `train sac`.
+#[derive(Args, Debug)]
+pub struct TrainSacArgs {
+    #[command(flatten)]
+    pub rl: RlArgs,
+}
+
+/// Arguments of `sweep residual`.
+#[derive(Args, Debug)]
+pub struct SweepResidualArgs {
+    /// Frozen base policy run dir.
+    #[arg(long, value_name = "RUN_DIR")]
+    pub base: PathBuf,
+    /// Residual scales to try, e.g. `0.05,0.1,0.2,0.3`.
+    #[arg(long = "alphas", value_delimiter = ',', required = true)]
+    pub alphas: Vec<f64>,
+    /// Offline fractions to try, e.g. `0,0.5`.
+    #[arg(long = "offline-fracs", value_delimiter = ',', default_value = "0.5")]
+    pub offline_fracs: Vec<f64>,
+    /// Episodes of the final evaluation of each point.
+    #[arg(long, default_value_t = 100)]
+    pub final_episodes: usize,
+    #[command(flatten)]
+    pub rl: RlArgs,
+}
+
+/// Runs one training with a progress bar; returns the run's last evaluation.
+fn run_one(base: Option<&Path>, args: &RlArgs, cfg: RlConfig, out: &Path) -> Result<wiresort_rl::RunSummary> {
+    let spec = RunSpec {
+        dataset: args.dataset.clone(),
+        base: base.map(Path::to_path_buf),
+        out: out.to_path_buf(),
+        config: cfg.clone(),
+        device: args.device.device()?,
+        resume: args.resume,
+    };
+    let bar = ProgressBar::new(cfg.steps);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} env steps  {msg}  [{elapsed_precise}, ETA {eta}]")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let summary = train(&spec, &mut |r| {
+        match r {
+            Record::Train(t) => {
+                bar.set_position(t.env_steps);
+                bar.set_message(format!(
+                    "train success {:.0} %  Q {:.2}  adv {:+.3}  |res| {:.3}  {:.1} steps/s",
+                    100.0 * t.success,
+                    t.q,
+                    t.advantage,
+                    t.residual_l1,
+                    t.steps_per_s
+                ));
+            }
+            Record::Eval(e) => bar.println(format!(
+                "eval at {} steps: success {:.1} % over {} episodes, return {:.1}",
+                e.env_steps,
+                100.0 * e.success,
+                e.episodes,
+                e.episode_return
+            )),
+        }
+        ControlFlow::Continue(())
+    })
+    .with_context(|| format!("training into {}", out.display()))?;
+    bar.finish_and_clear();
+    println!(
+        "{} env steps, {} episodes; policy saved in {}",
+        summary.env_steps,
+        summary.episodes,
+        out.display()
+    );
+    Ok(summary)
+}
+
+/// `train residual`.
+pub fn residual(a: &TrainResidualArgs) -> Result<()> {
+    run_one(Some(&a.base), &a.rl, a.rl.config(Algo::ResidualTd3)?, &a.rl.out).map(|_| ())
+}
+
+/// `train sac`.
+pub fn sac(a: &TrainSacArgs) -> Result<()> {
+    run_one(None, &a.rl, a.rl.config(Algo::Sac)?, &a.rl.out).map(|_| ())
+}
+
+/// `sweep residual`: one run dir per (α, offline fraction) under --out, run one after another
+/// (a second concurrent run would fight for the same cores), then a final evaluation of each and
+/// `summary.json` + a table.
+pub fn sweep(a: &SweepResidualArgs) -> Result<()> {
+    std::fs::create_dir_all(&a.rl.out).with_context(|| format!("creating {}", a.rl.out.display()))?;
+    let base_cfg = a.rl.config(Algo::ResidualTd3)?;
+    let mut rows = Vec::new();
+    for &alpha in &a.alphas {
+        for &frac in &a.offline_fracs {
+            let cfg = RlConfig { alpha, offline_frac: frac, ..base_cfg.clone() };
+            cfg.validate()?;
+            let dir = a.rl.out.join(format!("alpha{alpha}_offline{frac}"));
+            println!("== α {alpha}, offline fraction {frac} → {}", dir.display());
+            let done = wiresort_rl::is_rl_run(&dir)
+                && wiresort_rl::policy::load_meta(&dir).map(|m| m.env_steps >= cfg.steps).unwrap_or(false);
+            if !done {
+                let resume = dir.join(wiresort_rl::train::STATE_JSON).exists();
+                run_one(Some(&a.base), &RlArgs { resume, ..a.rl.clone() }, cfg.clone(), &dir)?;
+            }
+            let env: wiresort_env::EnvConfig = {
+                let text = std::fs::read_to_string(dir.join("config.json"))?;
+                let v: serde_json::Value = serde_json::from_str(&text)?;
+                serde_json::from_value(v["env"].clone())?
+            };
+            let e = wiresort_rl::train::evaluate_run(&dir, &env, a.final_episodes, 1000, 2)?;
+            rows.push(serde_json::json!({
+                "alpha": alpha, "offline_frac": frac, "run_dir": dir.display().to_string(),
+                "success": e.success, "return": e.episode_return, "length": e.episode_length, "episodes": e.episodes,
+            }));
+        }
+    }
+    let summary = a.rl.out.join("summary.json");
+    crate::table::atomic_write(&summary, serde_json::to_string_pretty(&rows)?.as_bytes())?;
+    println!("| α | offline fraction | success | return |\n|---|---|---|---|");
+    for r in &rows {
+        println!(
+            "| {} | {} | {:.1} % | {:.1} |",
+            r["alpha"],
+            r["offline_frac"],
+            100.0 * r["success"].as_f64().unwrap_or(0.0),
+            r["return"].as_f64().unwrap_or(0.0)
+        );
+    }
+    println!("summary: {}", summary.display());
+    Ok(())
+}

@@ -1,0 +1,227 @@
+//! Typed hyper-parameters of residual TD3 and SAC, with the study's settings as a preset.
+//!
+//! Every value is a config field (JSON, `deny_unknown_fields`); `config.json` in the run dir is the
+//! resolved config and `--resume` refuses another one.
+
+use serde::{Deserialize, Serialize};
+use wiresort_env::RewardMode;
+
+use crate::error::RlError;
+
+/// Which algorithm learns the action.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Algo {
+    /// Residual TD3: a deterministic residual on a frozen base policy,
+    /// a = clip(a_base + α·π(s, a_base)) in the base's normalised action space.
+    ResidualTd3,
+    /// SAC learning the whole action (no base: a_base = 0 and α = 1), auto-tuned entropy.
+    Sac,
+}
+
+/// Numeric precision of the network matmuls (master weights and optimiser stay f32).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Precision {
+    /// f32 throughout.
+    #[default]
+    F32,
+    /// bf16 matmuls (inputs and weights cast per forward; LayerNorm and losses in f32).
+    Bf16,
+}
+
+/// Residual TD3 / SAC hyper-parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RlConfig {
+    /// Algorithm.
+    pub algo: Algo,
+    /// Residual scale α (TD3; SAC uses 1 with a zero base).
+    pub alpha: f64,
+    /// Hidden widths of actor and critics (each layer Linear → LayerNorm → ReLU).
+    pub hidden: Vec<usize>,
+    /// Critic ensemble size.
+    pub critics: usize,
+    /// Bellman targets use the minimum of this many randomly chosen target critics.
+    pub target_subset: usize,
+    /// n of the n-step returns.
+    pub n_step: usize,
+    /// Discount γ.
+    pub gamma: f64,
+    /// Polyak rate of the target networks.
+    pub tau: f64,
+    /// Critic learning rate.
+    pub critic_lr: f64,
+    /// Actor learning rate.
+    pub actor_lr: f64,
+    /// Critic updates per env step (update-to-data ratio).
+    pub critic_updates: usize,
+    /// One actor update every this many env steps.
+    pub actor_every: usize,
+    /// Critic-only warm-up (env steps) before the actor learns.
+    pub warmup_steps: u64,
+    /// Minibatch size.
+    pub batch_size: usize,
+    /// Fraction of each minibatch drawn from the demonstrations (0 = online only).
+    pub offline_frac: f64,
+    /// Online replay capacity (transitions).
+    pub buffer_capacity: usize,
+    /// Online transitions needed before updates start.
+    pub learning_starts: u64,
+    /// TD3 exploration noise (std, in residual units before α).
+    pub explore_std: f64,
+    /// TD3 target-policy smoothing noise (std, residual units) ...
+    pub target_noise: f64,
+    /// ... clipped to ± this.
+    pub target_noise_clip: f64,
+    /// SAC: initial entropy temperature.
+    pub sac_init_temperature: f64,
+    /// Total env steps.
+    pub steps: u64,
+    /// Parallel environments (each with its own base policy).
+    pub envs: usize,
+    /// Reward (shaped or sparse success bonus).
+    pub reward: RewardMode,
+    /// Log a metrics record every this many env steps.
+    pub log_every: u64,
+    /// Evaluate every this many env steps (0: never during training).
+    pub eval_every: u64,
+    /// Episodes per periodic evaluation.
+    pub eval_episodes: usize,
+    /// Save the resumable state at the first episode boundary after this many env steps.
+    pub checkpoint_every: u64,
+    /// Matmul precision.
+    pub precision: Precision,
+    /// libtorch threads.
+    pub threads: usize,
+    /// Run seed (split into named substreams).
+    pub seed: u64,
+}
+
+impl RlConfig {
+    /// The study's residual TD3 settings (section 5.1): 2×512, 4 critics, min of 2, 3-step,
+    /// γ 0.97, τ 0.005, critic lr 1e-4 × 4 updates/step, actor lr 5e-6 once per step, 15k
+    /// critic-only warm-up, batch 512 with 50 % demos, buffer 2e5, α 0.2, ~466k steps.
+    pub fn study() -> Self {
+        Self {
+            algo: Algo::ResidualTd3,
+            alpha: 0.2,
+            hidden: vec![512, 512],
+            critics: 4,
+            target_subset: 2,
+            n_step: 3,
+            gamma: 0.97,
+            tau: 0.005,
+            critic_lr: 1e-4,
+            actor_lr: 5e-6,
+            critic_updates: 4,
+            actor_every: 1,
+            warmup_steps: 15_000,
+            batch_size: 512,
+            offline_frac: 0.5,
+            buffer_capacity: 200_000,
+            learning_starts: 1_000,
+            explore_std: 0.1,
+            target_noise: 0.2,
+            target_noise_clip: 0.5,
+            sac_init_temperature: 0.1,
+            steps: 466_000,
+            envs: 1,
+            reward: RewardMode::Shaped,
+            log_every: 1_000,
+            eval_every: 25_000,
+            eval_episodes: 50,
+            checkpoint_every: 10_000,
+            precision: Precision::F32,
+            threads: 2,
+            seed: 0,
+        }
+    }
+
+    /// Settings sized for 2 CPU cores (the default): the study's algorithm with 2×256 networks,
+    /// batch 256, 1 critic update per step, actor lr 1e-4, 2k warm-up, bf16 matmuls.
+    pub fn cpu() -> Self {
+        Self {
+            hidden: vec![256, 256],
+            critic_lr: 3e-4,
+            actor_lr: 1e-4,
+            critic_updates: 1,
+            warmup_steps: 2_000,
+            batch_size: 256,
+            steps: 100_000,
+            eval_every: 10_000,
+            eval_episodes: 20,
+            precision: Precision::Bf16,
+            ..Self::study()
+        }
+    }
+
+    /// The SAC baseline with the same networks.
+    pub fn sac() -> Self {
+        Self {
+            algo: Algo::Sac,
+            alpha: 1.0,
+            critics: 2,
+            target_subset: 2,
+            actor_lr: 3e-4,
+            warmup_steps: 0,
+            ..Self::cpu()
+        }
+    }
+
+    /// Checks ranges; the error names the field.
+    pub fn validate(&self) -> Result<(), RlError> {
+        let bad = |f: &str, m: &str| Err(RlError::Config(format!("`{f}` {m}")));
+        if !(self.alpha > 0.0 && self.alpha.is_finite()) {
+            return bad("alpha", "must be > 0");
+        }
+        if self.hidden.is_empty() || self.hidden.contains(&0) {
+            return bad("hidden", "needs at least one non-zero width");
+        }
+        if self.critics == 0 || self.target_subset == 0 || self.target_subset > self.critics {
+            return bad("target_subset", "must be in 1..=critics (and critics ≥ 1)");
+        }
+        if self.n_step == 0 {
+            return bad("n_step", "must be ≥ 1");
+        }
+        if !(0.0..1.0).contains(&self.gamma) {
+            return bad("gamma", "must be in [0, 1)");
+        }
+        if !(self.tau > 0.0 && self.tau <= 1.0) {
+            return bad("tau", "must be in (0, 1]");
+        }
+        if !(0.0..=1.0).contains(&self.offline_frac) {
+            return bad("offline_frac", "must be in [0, 1]");
+        }
+        if self.batch_size == 0 || self.buffer_capacity == 0 || self.envs == 0 || self.threads == 0 {
+            return bad("batch_size/buffer_capacity/envs/threads", "must be ≥ 1");
+        }
+        if self.actor_every == 0 || self.log_every == 0 || self.checkpoint_every == 0 {
+            return bad("actor_every/log_every/checkpoint_every", "must be ≥ 1");
+        }
+        if self.algo == Algo::Sac && self.alpha != 1.0 {
+            return bad("alpha", "is 1 for SAC (it learns the whole action)");
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_are_valid_and_unknown_keys_are_refused() {
+        for c in [RlConfig::study(), RlConfig::cpu(), RlConfig::sac()] {
+            c.validate().unwrap();
+            let back: RlConfig = serde_json::from_str(&serde_json::to_string(&c).unwrap()).unwrap();
+            assert_eq!(back, c);
+        }
+        let mut v = serde_json::to_value(RlConfig::cpu()).unwrap();
+        v["alhpa"] = 0.1.into();
+        let e = serde_json::from_value::<RlConfig>(v).unwrap_err().to_string();
+        assert!(e.contains("alhpa"), "{e}");
+        let c = RlConfig { target_subset: 5, ..RlConfig::cpu() };
+        assert!(c.validate().unwrap_err().to_string().contains("target_subset"));
+    }
+}

@@ -1,0 +1,22 @@
+//! Online reinforcement learning for wiresort: residual TD3 on a frozen behaviour-cloning policy
+//! (the study's section 5.1) and a demo-seeded SAC baseline, sharing one training loop.
+//!
+//! Read in data-flow order: [`config`] (hyper-parameters, presets), [`nets`] (batched ensembles),
+//! [`nstep`] (n-step transitions with terminal vs truncation), [`replay`] (buffers, mixed
+//! batches), [`offline`] (demos as transitions), [`agent`] (the updates), [`policy`] (the learned
+//! policy behind the common `Policy` trait), [`train`] (the loop, metrics, resumable state).
+
+pub mod agent;
+pub mod config;
+pub mod error;
+pub mod nets;
+pub mod nstep;
+pub mod offline;
+pub mod policy;
+pub mod replay;
+pub mod train;
+
+pub use config::{Algo, Precision, RlConfig};
+pub use error::RlError;
+pub use policy::{RlPolicy, is_rl_run};
+pub use train::{Record, RunSpec, RunSummary, train};

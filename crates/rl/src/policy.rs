@@ -1,0 +1,258 @@
+//! The learned policy of an RL run: a frozen base policy plus the residual actor (TD3), or the
+//! full SAC actor, behind the same [`Policy`] interface as BC checkpoints.
+//!
+//! Run-dir files: `rl_policy.json` ([`RlPolicyMeta`]), `actor.safetensors` (the actor's
+//! weights), and for residual runs `base/` (a copy of the base checkpoint, so the run dir is
+//! self-contained). Shape timeline of [`RlPolicy::act`]: obs (D) → base action (7, env space) →
+//! normalised base (7) ; normalised obs (D) → actor [obs, base] (1, D + 7) → residual (7) →
+//! clip(base + α·residual) → de-normalised, clipped env action (7).
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use tch::{Device, Kind, Tensor, nn};
+use wiresort_env::ObsLayout;
+use wiresort_policy::{Normalizer, Policy, PolicyError, load_policy};
+
+use crate::config::{Algo, Precision};
+use crate::error::{RlError, io};
+use crate::nets::EnsembleMlp;
+
+/// Metadata file of an RL policy.
+pub const RL_META: &str = "rl_policy.json";
+/// Actor weights file.
+pub const ACTOR: &str = "actor.safetensors";
+/// Sub-directory holding the copied base checkpoint.
+pub const BASE_DIR: &str = "base";
+
+/// Everything needed to rebuild the actor and its input/output maps.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RlPolicyMeta {
+    /// Algorithm (decides the actor head).
+    pub algo: Algo,
+    /// Residual scale α.
+    pub alpha: f64,
+    /// Hidden widths.
+    pub hidden: Vec<usize>,
+    /// Matmul precision.
+    pub precision: Precision,
+    /// Observation normaliser (z-score, fitted on the demonstrations).
+    pub obs_norm: Normalizer,
+    /// The action space's normaliser (the base's; identity for SAC).
+    pub action_norm: Normalizer,
+    /// Observation layout.
+    pub obs_layout: ObsLayout,
+    /// Whether `base/` holds a base checkpoint.
+    pub has_base: bool,
+    /// Env steps of training behind these weights.
+    pub env_steps: u64,
+    /// wiresort version that wrote it.
+    pub wiresort_version: String,
+}
+
+/// Whether `dir` holds an RL policy.
+pub fn is_rl_run(dir: &Path) -> bool {
+    dir.join(RL_META).is_file()
+}
+
+/// Reads `dir/rl_policy.json`.
+pub fn load_meta(dir: &Path) -> Result<RlPolicyMeta, RlError> {
+    let path = dir.join(RL_META);
+    let text = std::fs::read_to_string(&path).map_err(io(&path))?;
+    serde_json::from_str(&text).map_err(|e| RlError::Checkpoint { path, message: format!("invalid: {e}") })
+}
+
+/// The actor network for `meta` under `vs`.
+pub fn build_actor(vs: &nn::Path, meta: &RlPolicyMeta) -> EnsembleMlp {
+    let out = match meta.algo {
+        Algo::ResidualTd3 => 7,
+        Algo::Sac => 14,
+    };
+    EnsembleMlp::new(vs, 1, meta.obs_layout.dim() + 7, &meta.hidden, out, None, meta.precision)
+}
+
+/// Writes `meta` and the actor weights of `vs` into `dir` (temp files + rename, weights first).
+pub fn save_policy(dir: &Path, meta: &RlPolicyMeta, vs: &nn::VarStore) -> Result<(), RlError> {
+    let w = dir.join(ACTOR);
+    // tch picks the format from the extension: the temporary name must end in .safetensors.
+    let tmp = dir.join(".actor.tmp.safetensors");
+    vs.save(&tmp)?;
+    std::fs::rename(&tmp, &w).map_err(io(&w))?;
+    let m = dir.join(RL_META);
+    let tmp = dir.join(format!(".{RL_META}.tmp"));
+    let text = serde_json::to_string_pretty(meta).map_err(|e| RlError::Config(e.to_string()))?;
+    std::fs::write(&tmp, text).map_err(io(&tmp))?;
+    std::fs::rename(&tmp, &m).map_err(io(&m))
+}
+
+/// Copies the base checkpoint's files (`checkpoint.json`, `model.safetensors`) into `dir/base`.
+pub fn copy_base(base: &Path, dir: &Path) -> Result<PathBuf, RlError> {
+    let dst = dir.join(BASE_DIR);
+    std::fs::create_dir_all(&dst).map_err(io(&dst))?;
+    for f in [wiresort_policy::checkpoint::META, wiresort_policy::checkpoint::WEIGHTS] {
+        let (s, d) = (base.join(f), dst.join(f));
+        let tmp = dst.join(format!(".{f}.tmp"));
+        std::fs::copy(&s, &tmp).map_err(io(&s))?;
+        std::fs::rename(&tmp, &d).map_err(io(&d))?;
+    }
+    Ok(dst)
+}
+
+/// A base policy plus the learned actor.
+pub struct RlPolicy {
+    meta: RlPolicyMeta,
+    base: Option<Box<dyn Policy>>,
+    _vs: nn::VarStore,
+    actor: EnsembleMlp,
+    device: Device,
+}
+
+impl std::fmt::Debug for RlPolicy {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RlPolicy").field("algo", &self.meta.algo).field("base", &self.base).finish()
+    }
+}
+
+impl RlPolicy {
+    /// Loads the RL policy in `dir` (and its base from `dir/base`) for observations of `layout`.
+    pub fn load(dir: &Path, device: Device, layout: &ObsLayout) -> Result<Self, RlError> {
+        let meta = load_meta(dir)?;
+        if meta.obs_layout != *layout {
+            return Err(RlError::Checkpoint {
+                path: dir.join(RL_META),
+                message: format!(
+                    "expects observations of {} values ({} sticks), the task gives {}",
+                    meta.obs_layout.dim(),
+                    meta.obs_layout.sticks(),
+                    layout.dim()
+                ),
+            });
+        }
+        let base = if meta.has_base { Some(load_policy(&dir.join(BASE_DIR), device, layout)?) } else { None };
+        let mut vs = nn::VarStore::new(device);
+        let actor = build_actor(&vs.root(), &meta);
+        let w = dir.join(ACTOR);
+        vs.load(&w).map_err(|e| RlError::Checkpoint { path: w.clone(), message: e.to_string() })?;
+        Ok(Self { meta, base, _vs: vs, actor, device })
+    }
+
+    /// The metadata.
+    pub fn meta(&self) -> &RlPolicyMeta {
+        &self.meta
+    }
+
+    /// The base action at `obs` in normalised space (zeros without a base), advancing the base.
+    pub fn base_action(&mut self, obs: &[f32]) -> Result<BaseAction, PolicyError> {
+        base_normalised(self.base.as_deref_mut(), obs)
+    }
+
+    /// The normalised residual (7) at normalised obs and base (no exploration).
+    pub fn residual(&self, obs_n: &[f32], base_n: &[f32; 7]) -> Result<[f32; 7], PolicyError> {
+        let x: Vec<f32> = obs_n.iter().chain(base_n).copied().collect();
+        let r = tch::no_grad(|| {
+            let t = Tensor::from_slice(&x).view([1, x.len() as i64]).to_device(self.device);
+            crate::agent::actor_mean(&self.actor, self.meta.algo, &t)
+                .to_kind(Kind::Float)
+                .to_device(Device::Cpu)
+        });
+        let mut out = [0f32; 7];
+        r.view([-1]).f_copy_data(&mut out, 7)?;
+        Ok(out)
+    }
+}
+
+/// The base action at `obs` in env space and normalised by the base's action normaliser; zeros
+/// without a base.
+pub fn base_normalised(base: Option<&mut (dyn Policy + '_)>, obs: &[f32]) -> Result<BaseAction, PolicyError> {
+    match base {
+        Some(b) => {
+            let env = b.act(obs)?;
+            let mut norm = env;
+            b.action_norm().normalize(&mut norm);
+            Ok(BaseAction { env, norm })
+        }
+        None => Ok(BaseAction { env: [0.0; 7], norm: [0.0; 7] }),
+    }
+}
+
+/// A base action in both spaces.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BaseAction {
+    /// As the base policy returned it (env space, in [−1, 1]).
+    pub env: [f32; 7],
+    /// Normalised by the base's action normaliser.
+    pub norm: [f32; 7],
+}
+
+/// The executed action for `base` and `residual` (7, normalised residual units): returns
+/// (a_n, a_env) with a_n = clip(base_n + α·residual, −1, 1) (the interval widened to contain
+/// base_n, which a base may emit outside the normaliser's fitted range) and a_env its
+/// de-normalised image, computed as base_env + scale·(a_n − base_n) and clipped to the env's box,
+/// so a zero residual executes the base action bit for bit.
+pub fn executed_action(
+    base: &BaseAction,
+    residual: &[f32; 7],
+    alpha: f64,
+    norm: &Normalizer,
+) -> ([f32; 7], [f32; 7]) {
+    let mut a_n = [0f32; 7];
+    let mut env = [0f32; 7];
+    for i in 0..7 {
+        let b = base.norm[i];
+        a_n[i] = (b + alpha as f32 * residual[i]).clamp(b.min(-1.0), b.max(1.0));
+        env[i] = (base.env[i] + norm.scale[i] * (a_n[i] - base.norm[i])).clamp(-1.0, 1.0);
+    }
+    (a_n, env)
+}
+
+impl Policy for RlPolicy {
+    fn reset(&mut self, seed: u64) {
+        if let Some(b) = self.base.as_mut() {
+            b.reset(seed);
+        }
+    }
+
+    fn act(&mut self, obs: &[f32]) -> Result<[f32; 7], PolicyError> {
+        let base = self.base_action(obs)?;
+        let mut obs_n = obs.to_vec();
+        self.meta.obs_norm.normalize(&mut obs_n);
+        let r = self.residual(&obs_n, &base.norm)?;
+        Ok(executed_action(&base, &r, self.meta.alpha, &self.meta.action_norm).1)
+    }
+
+    fn action_norm(&self) -> &Normalizer {
+        &self.meta.action_norm
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use wiresort_policy::NormKind;
+
+    #[test]
+    fn a_zero_residual_executes_the_base_action_bit_for_bit() {
+        let norm = Normalizer {
+            kind: NormKind::Minmax,
+            shift: vec![0.01, -0.02, 0.0, 0.1, 0.0, -0.3, 0.0],
+            scale: vec![0.9, 0.7, 1.0, 0.2, 0.05, 0.6, 1.0],
+        };
+        let mut rng = wiresort_env::Rng::from_seed(4);
+        for _ in 0..1000 {
+            let env: [f32; 7] = std::array::from_fn(|_| rng.range(-1.0, 1.0) as f32);
+            let mut n = env;
+            norm.normalize(&mut n);
+            let base = BaseAction { env, norm: n };
+            let (_, a) = executed_action(&base, &[0.0; 7], 0.2, &norm);
+            assert_eq!(a.map(f32::to_bits), env.map(f32::to_bits));
+        }
+        // A residual moves the action by α·scale in env units, and the sum is clipped.
+        let base = BaseAction { env: [0.0; 7], norm: [0.0; 7] };
+        let (a_n, a) = executed_action(&base, &[1.0, -1.0, 0.5, 0.0, 0.0, 0.0, 0.0], 0.2, &norm);
+        assert_eq!(a_n[0], 0.2);
+        assert!((a[0] - 0.18).abs() < 1e-6 && (a[1] + 0.14).abs() < 1e-6 && (a[2] - 0.1).abs() < 1e-6);
+        let near = BaseAction { env: [0.95; 7], norm: [0.95; 7] };
+        assert_eq!(executed_action(&near, &[1.0; 7], 0.2, &norm).0, [1.0; 7]);
+    }
+}
