@@ -103,6 +103,8 @@ enum BenchCommand {
     /// Behaviour-cloning training steps per second (MLP or DPFM U-Net), as compared with PyTorch
     /// by `bench/train_vs_pytorch.sh`.
     Train(commands::bench::BenchTrainArgs),
+    /// RL update throughput (study vs CPU preset, f32 vs bf16) against the matmul peak.
+    Rl(commands::bench::BenchRlArgs),
 }
 
 /// Options that select the task configuration (shared by the commands that build an env).
@@ -143,6 +145,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Env(EnvCommand::Rollout(a)) => commands::env::rollout(&a),
         Command::Bench(BenchCommand::Env(a)) => commands::bench::env(&a),
         Command::Bench(BenchCommand::Train(a)) => commands::bench::train(&a),
+        Command::Bench(BenchCommand::Rl(a)) => commands::bench::rl(&a),
         Command::Collect(a) => commands::dataset::run_collect(&a),
         Command::Dataset(DatasetCommand::Info(a)) => commands::dataset::info(&a),
         Command::Dataset(DatasetCommand::Replay(a)) => commands::dataset::run_replay(&a),

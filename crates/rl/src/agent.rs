@@ -256,6 +256,9 @@ impl Agent {
             }
         };
         let action = self.combine(&b.base, &residual);
+        // The critic's weights get no gradient from the actor loss: freezing them skips their
+        // weight-gradient matmuls in the backward pass.
+        self.critic.vs.freeze();
         let q = self.q(&b.obs, &action);
         let temp = self.temperature();
         let loss = match &logp {
@@ -263,6 +266,7 @@ impl Agent {
             Some(l) => (l * temp - q.amin(0, false)).mean(Kind::Float),
         };
         self.actor_opt.backward_step(&loss, self.cfg.actor_lr);
+        self.critic.vs.unfreeze();
         if let (Some(l), Some((_, log_temp, o))) = (&logp, self.log_temp.as_mut()) {
             let target_entropy = -7.0;
             let t_loss = -(&*log_temp * (l.detach() + target_entropy)).mean(Kind::Float);

@@ -139,14 +139,14 @@ impl RlConfig {
     }
 
     /// Settings sized for 2 CPU cores (the default): the study's algorithm with 2×256 networks,
-    /// batch 256, 1 critic update per step, actor lr 1e-4, 2k warm-up, bf16 matmuls.
+    /// batch 256, 1 critic update per step at lr 3e-4, actor lr 1e-5, 5k warm-up, bf16 matmuls.
     pub fn cpu() -> Self {
         Self {
             hidden: vec![256, 256],
             critic_lr: 3e-4,
-            actor_lr: 1e-4,
+            actor_lr: 1e-5,
             critic_updates: 1,
-            warmup_steps: 2_000,
+            warmup_steps: 5_000,
             batch_size: 256,
             steps: 100_000,
             eval_every: 10_000,

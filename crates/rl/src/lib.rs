@@ -7,6 +7,7 @@
 //! policy behind the common `Policy` trait), [`train`] (the loop, metrics, resumable state).
 
 pub mod agent;
+pub mod bench;
 pub mod config;
 pub mod error;
 pub mod nets;

@@ -145,3 +145,65 @@ pub fn print_table(reports: &[wiresort_env::bench::BenchReport]) {
         );
     }
 }
+
+/// Arguments of `bench rl`.
+#[derive(Args, Debug)]
+pub struct BenchRlArgs {
+    /// Observation size (60: N = 1, 70: N = 2).
+    #[arg(long, default_value_t = 60)]
+    obs_dim: usize,
+    /// Timed updates per config.
+    #[arg(long, default_value_t = 30)]
+    steps: usize,
+    /// libtorch threads.
+    #[arg(long, default_value_t = 2)]
+    threads: usize,
+}
+
+/// Times the RL updates of the study's and the CPU preset's configs (f32 and bf16) against the
+/// matmul peak, and the batched against the separate critic ensemble.
+pub fn rl(args: &BenchRlArgs) -> Result<()> {
+    use wiresort_rl::bench::{bench_configs, bench_ensemble_layout, bench_updates, matmul_peak};
+    tch::set_num_threads(args.threads as i32);
+    let (p32, p16) = (matmul_peak(tch::Kind::Float, 1024, 20), matmul_peak(tch::Kind::BFloat16, 1024, 20));
+    println!("matmul peak ({} threads, 1024³): f32 {p32:.0} GFLOP/s, bf16 {p16:.0} GFLOP/s", args.threads);
+    println!(
+        "{:<12} {:>9} {:>6} {:>8} {:>10} {:>9} {:>11} {:>10} {:>9} {:>8}",
+        "config",
+        "hidden",
+        "batch",
+        "critics",
+        "critic ms",
+        "actor ms",
+        "ms/env step",
+        "GFLOP/step",
+        "GFLOP/s",
+        "of peak"
+    );
+    for (name, c) in bench_configs() {
+        let r = bench_updates(&c, args.obs_dim, args.steps);
+        let peak = if c.precision == wiresort_rl::Precision::Bf16 { p16 } else { p32 };
+        println!(
+            "{:<12} {:>9} {:>6} {:>8} {:>10.2} {:>9.2} {:>11.2} {:>10.2} {:>9.1} {:>7.0} %",
+            name,
+            format!("{:?}", c.hidden).replace(' ', ""),
+            c.batch_size,
+            c.critics,
+            r.critic_ms,
+            r.actor_ms,
+            r.step_ms,
+            r.step_gflop,
+            r.gflops,
+            100.0 * r.gflops / peak
+        );
+    }
+    for (name, c) in bench_configs() {
+        let (batched, separate) = bench_ensemble_layout(&c, args.obs_dim, args.steps);
+        println!(
+            "{name}: critic ensemble forward+backward, one batched network {batched:.2} ms vs {} separate {separate:.2} ms (ratio {:.2})",
+            c.critics,
+            separate / batched
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,143 @@
+//! Throughput of the RL updates against this machine's matmul peak (`wiresort bench rl`).
+//!
+//! FLOPs are counted analytically: a dense layer of a member on B rows costs 2·B·in·out forward
+//! and twice that backward. A critic update = critic forward + backward (3F_c) + target critic
+//! forward (F_c) + target actor forward (F_a); an actor update = actor forward + backward (3F_a)
+//! + critic forward and backward to its input only (2F_c: the critic is frozen, so no weight
+//! gradients) + one more critic forward for the advantage (F_c).
+
+use std::time::Instant;
+
+use serde::Serialize;
+use tch::{Device, Kind, Tensor};
+use wiresort_env::Rng;
+
+use crate::agent::Agent;
+use crate::config::{Precision, RlConfig};
+use crate::nets::EnsembleMlp;
+use crate::replay::Batch;
+
+/// Dense GFLOP/s of an n×n matmul in `kind` on the current thread count.
+pub fn matmul_peak(kind: Kind, n: i64, reps: usize) -> f64 {
+    let a = Tensor::randn([n, n], (Kind::Float, Device::Cpu)).to_kind(kind);
+    let b = Tensor::randn([n, n], (Kind::Float, Device::Cpu)).to_kind(kind);
+    let _ = a.matmul(&b);
+    let t = Instant::now();
+    for _ in 0..reps {
+        let _ = a.matmul(&b);
+    }
+    2.0 * (n * n * n) as f64 * reps as f64 / t.elapsed().as_secs_f64() / 1e9
+}
+
+/// Forward FLOPs of an MLP ensemble.
+pub fn mlp_flops(members: usize, rows: usize, dims: &[usize]) -> f64 {
+    members as f64 * dims.windows(2).map(|w| 2.0 * rows as f64 * w[0] as f64 * w[1] as f64).sum::<f64>()
+}
+
+/// Timings of the updates for one config.
+#[derive(Debug, Clone, Serialize)]
+pub struct UpdateBench {
+    /// ms per critic update.
+    pub critic_ms: f64,
+    /// ms per actor update.
+    pub actor_ms: f64,
+    /// ms of updates per env step (critic_updates critic + 1/actor_every actor updates).
+    pub step_ms: f64,
+    /// GFLOP per env step of updates.
+    pub step_gflop: f64,
+    /// Achieved GFLOP/s.
+    pub gflops: f64,
+}
+
+fn random_batch(rows: usize, obs_dim: usize) -> Batch {
+    let f = (Kind::Float, Device::Cpu);
+    let act = || Tensor::rand([rows as i64, 7], f) * 2.0 - 1.0;
+    Batch {
+        obs: Tensor::randn([rows as i64, obs_dim as i64], f),
+        base: act(),
+        action: act(),
+        reward: Tensor::randn([rows as i64, 1], f),
+        next_obs: Tensor::randn([rows as i64, obs_dim as i64], f),
+        next_base: act(),
+        discount: Tensor::full([rows as i64, 1], 0.9, f),
+    }
+}
+
+/// Times `steps` critic and actor updates of `cfg` on random batches (after 5 untimed ones).
+pub fn bench_updates(cfg: &RlConfig, obs_dim: usize, steps: usize) -> UpdateBench {
+    tch::manual_seed(0);
+    let mut agent = Agent::new(cfg, obs_dim, Device::Cpu);
+    let batch = random_batch(cfg.batch_size, obs_dim);
+    let mut rng = Rng::from_seed(0);
+    let time = |f: &mut dyn FnMut()| {
+        for _ in 0..5 {
+            f();
+        }
+        let t = Instant::now();
+        for _ in 0..steps {
+            f();
+        }
+        t.elapsed().as_secs_f64() * 1e3 / steps as f64
+    };
+    let critic_ms = time(&mut || {
+        agent.update_critic(&batch, &mut rng);
+    });
+    let actor_ms = time(&mut || {
+        agent.update_actor(&batch, &mut rng);
+    });
+    let mut dims = vec![obs_dim + 7];
+    dims.extend(&cfg.hidden);
+    let fc = |out: usize| {
+        let mut d = dims.clone();
+        d.push(out);
+        d
+    };
+    let b = cfg.batch_size;
+    let f_c = mlp_flops(cfg.critics, b, &fc(1));
+    let f_a = mlp_flops(1, b, &fc(7));
+    let per_actor = 1.0 / cfg.actor_every as f64;
+    let step_gflop =
+        (cfg.critic_updates as f64 * (4.0 * f_c + f_a) + per_actor * (3.0 * f_a + 3.0 * f_c)) / 1e9;
+    let step_ms = cfg.critic_updates as f64 * critic_ms + per_actor * actor_ms;
+    UpdateBench { critic_ms, actor_ms, step_ms, step_gflop, gflops: step_gflop / (step_ms / 1e3) }
+}
+
+/// ms per forward + backward of a critic ensemble of `members` as one batched network and as
+/// `members` separate one-member networks.
+pub fn bench_ensemble_layout(cfg: &RlConfig, obs_dim: usize, steps: usize) -> (f64, f64) {
+    let vs = tch::nn::VarStore::new(Device::Cpu);
+    let input = obs_dim + 7;
+    let x = Tensor::randn([cfg.batch_size as i64, input as i64], (Kind::Float, Device::Cpu));
+    let batched = EnsembleMlp::new(&vs.root(), cfg.critics, input, &cfg.hidden, 1, None, cfg.precision);
+    let separate: Vec<EnsembleMlp> = (0..cfg.critics)
+        .map(|i| {
+            EnsembleMlp::new(&(vs.root() / format!("s{i}")), 1, input, &cfg.hidden, 1, None, cfg.precision)
+        })
+        .collect();
+    let time = |f: &dyn Fn() -> Tensor| {
+        for _ in 0..3 {
+            f().backward();
+        }
+        let t = Instant::now();
+        for _ in 0..steps {
+            f().backward();
+        }
+        t.elapsed().as_secs_f64() * 1e3 / steps as f64
+    };
+    let a = time(&|| batched.forward(&x).sum(Kind::Float));
+    let b = time(&|| {
+        separate.iter().map(|n| n.forward(&x).sum(Kind::Float)).fold(Tensor::from(0f32), |s, v| s + v)
+    });
+    (a, b)
+}
+
+/// The configs `wiresort bench rl` compares: the study's and the CPU preset, each in f32 and bf16.
+pub fn bench_configs() -> Vec<(String, RlConfig)> {
+    let mut out = Vec::new();
+    for (name, c) in [("study", RlConfig::study()), ("cpu", RlConfig::cpu())] {
+        for p in [Precision::F32, Precision::Bf16] {
+            out.push((format!("{name} {:?}", p).to_lowercase(), RlConfig { precision: p, ..c.clone() }));
+        }
+    }
+    out
+}
