@@ -40,6 +40,11 @@ enum Command {
     /// Run a grid of trainings and summarise each point's final success.
     #[command(subcommand)]
     Sweep(SweepCommand),
+    /// The whole pipeline (collect → BC → residual RL → eval → report), resumable; `--config
+    /// quick` is a minutes-long smoke run, `n1`/`n2` the study's tasks.
+    Pipeline(commands::pipeline::PipelineArgs),
+    /// Write report.md and PNG plots for a run or pipeline directory.
+    Report(commands::report::ReportArgs),
     /// Evaluate a trained policy (or the expert) on held-out seeds.
     Eval(commands::learn::EvalArgs),
     /// Run the scripted 8-phase expert and report its success, lengths, phase durations and
@@ -156,6 +161,8 @@ fn run(cli: Cli) -> Result<()> {
         Command::Train(TrainCommand::Sac(a)) => commands::rl::sac(&a),
         Command::Sweep(SweepCommand::Residual(a)) => commands::rl::sweep(&a),
         Command::Eval(a) => commands::learn::eval(&a),
+        Command::Pipeline(a) => commands::pipeline::run(&a),
+        Command::Report(a) => commands::report::run(&a),
         Command::Oracle(OracleCommand::Stats(a)) => commands::oracle::stats(&a),
         Command::Demo(a) => commands::demo::run(&a),
     }

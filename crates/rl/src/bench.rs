@@ -1,10 +1,10 @@
 //! Throughput of the RL updates against this machine's matmul peak (`wiresort bench rl`).
 //!
 //! FLOPs are counted analytically: a dense layer of a member on B rows costs 2·B·in·out forward
-//! and twice that backward. A critic update = critic forward + backward (3F_c) + target critic
-//! forward (F_c) + target actor forward (F_a); an actor update = actor forward + backward (3F_a)
-//! + critic forward and backward to its input only (2F_c: the critic is frozen, so no weight
-//! gradients) + one more critic forward for the advantage (F_c).
+//! and twice that backward. A critic update is critic forward and backward (3F_c), target critic
+//! forward (F_c) and target actor forward (F_a). An actor update is actor forward and backward
+//! (3F_a), critic forward and backward to its input only (2F_c: the critic is frozen, so no
+//! weight gradients) and one more critic forward for the advantage (F_c).
 
 use std::time::Instant;
 

@@ -30,9 +30,9 @@ pub enum Precision {
     Bf16,
 }
 
-/// Residual TD3 / SAC hyper-parameters.
+/// Residual TD3 / SAC hyper-parameters (missing JSON fields take the [`RlConfig::cpu`] values).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct RlConfig {
     /// Algorithm.
     pub algo: Algo,
@@ -96,6 +96,12 @@ pub struct RlConfig {
     pub threads: usize,
     /// Run seed (split into named substreams).
     pub seed: u64,
+}
+
+impl Default for RlConfig {
+    fn default() -> Self {
+        Self::cpu()
+    }
 }
 
 impl RlConfig {

@@ -15,6 +15,7 @@ pub mod nstep;
 pub mod offline;
 pub mod policy;
 pub mod replay;
+pub mod trace;
 pub mod train;
 
 pub use config::{Algo, Precision, RlConfig};

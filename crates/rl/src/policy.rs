@@ -22,6 +22,8 @@ use crate::nets::EnsembleMlp;
 pub const RL_META: &str = "rl_policy.json";
 /// Actor weights file.
 pub const ACTOR: &str = "actor.safetensors";
+/// Critic-ensemble weights file (diagnostics: value and advantage traces).
+pub const CRITIC: &str = "critic.safetensors";
 /// Sub-directory holding the copied base checkpoint.
 pub const BASE_DIR: &str = "base";
 
@@ -35,6 +37,8 @@ pub struct RlPolicyMeta {
     pub alpha: f64,
     /// Hidden widths.
     pub hidden: Vec<usize>,
+    /// Critic ensemble size (`critic.safetensors`).
+    pub critics: usize,
     /// Matmul precision.
     pub precision: Precision,
     /// Observation normaliser (z-score, fitted on the demonstrations).
@@ -72,13 +76,27 @@ pub fn build_actor(vs: &nn::Path, meta: &RlPolicyMeta) -> EnsembleMlp {
     EnsembleMlp::new(vs, 1, meta.obs_layout.dim() + 7, &meta.hidden, out, None, meta.precision)
 }
 
-/// Writes `meta` and the actor weights of `vs` into `dir` (temp files + rename, weights first).
-pub fn save_policy(dir: &Path, meta: &RlPolicyMeta, vs: &nn::VarStore) -> Result<(), RlError> {
-    let w = dir.join(ACTOR);
-    // tch picks the format from the extension: the temporary name must end in .safetensors.
-    let tmp = dir.join(".actor.tmp.safetensors");
-    vs.save(&tmp)?;
-    std::fs::rename(&tmp, &w).map_err(io(&w))?;
+/// The critic ensemble for `meta` under `vs`: (E, B, 1) from [obs, action] (B, D + 7).
+pub fn build_critic(vs: &nn::Path, meta: &RlPolicyMeta) -> EnsembleMlp {
+    EnsembleMlp::new(vs, meta.critics, meta.obs_layout.dim() + 7, &meta.hidden, 1, None, meta.precision)
+}
+
+/// Writes `meta`, the actor weights (`actor`) and the critic weights (`critic`) into `dir`
+/// (temp files + rename, weights first).
+pub fn save_policy(
+    dir: &Path,
+    meta: &RlPolicyMeta,
+    actor: &nn::VarStore,
+    critic: &nn::VarStore,
+) -> Result<(), RlError> {
+    for (vs, name, tmp) in
+        [(actor, ACTOR, ".actor.tmp.safetensors"), (critic, CRITIC, ".critic.tmp.safetensors")]
+    {
+        // tch picks the format from the extension: the temporary name must end in .safetensors.
+        let (w, tmp) = (dir.join(name), dir.join(tmp));
+        vs.save(&tmp)?;
+        std::fs::rename(&tmp, &w).map_err(io(&w))?;
+    }
     let m = dir.join(RL_META);
     let tmp = dir.join(format!(".{RL_META}.tmp"));
     let text = serde_json::to_string_pretty(meta).map_err(|e| RlError::Config(e.to_string()))?;

@@ -312,6 +312,7 @@ pub fn train(
         algo: cfg.algo,
         alpha: cfg.alpha,
         hidden: cfg.hidden.clone(),
+        critics: cfg.critics,
         precision: cfg.precision,
         obs_norm: offline.obs_norm.clone(),
         action_norm: action_norm.clone(),
@@ -459,7 +460,7 @@ pub fn train(
         }
         if p.env_steps >= p.next_eval {
             let m = RlPolicyMeta { env_steps: p.env_steps, ..meta.clone() };
-            save_policy(out, &m, &agent.actor.vs)?;
+            save_policy(out, &m, &agent.actor.vs, &agent.critic.vs)?;
             let e = evaluate_run(
                 out,
                 &env_cfg,
@@ -492,13 +493,18 @@ pub fn train(
                 (explore_rng.state(), batch_rng.state(), update_rng.state());
             p.metrics_len = std::fs::metadata(&metrics).map_err(io(&metrics))?.len();
             save_state(out, &agent, &online, &p)?;
-            save_policy(out, &RlPolicyMeta { env_steps: p.env_steps, ..meta.clone() }, &agent.actor.vs)?;
+            save_policy(
+                out,
+                &RlPolicyMeta { env_steps: p.env_steps, ..meta.clone() },
+                &agent.actor.vs,
+                &agent.critic.vs,
+            )?;
             for (i, w) in workers.iter_mut().enumerate() {
                 w.reset(cfg.seed, i)?;
             }
         }
     }
-    save_policy(out, &RlPolicyMeta { env_steps: p.env_steps, ..meta }, &agent.actor.vs)?;
+    save_policy(out, &RlPolicyMeta { env_steps: p.env_steps, ..meta }, &agent.actor.vs, &agent.critic.vs)?;
     Ok(RunSummary { env_steps: p.env_steps, episodes: p.episodes, last_eval, stopped: false })
 }
 

@@ -6,4 +6,6 @@ pub mod demo;
 pub mod env;
 pub mod learn;
 pub mod oracle;
+pub mod pipeline;
+pub mod report;
 pub mod rl;

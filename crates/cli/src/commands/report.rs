@@ -1,0 +1,48 @@
+//! `wiresort report`.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use clap::Args;
+
+/// Arguments of `report`.
+#[derive(Args, Debug)]
+pub struct ReportArgs {
+    /// A pipeline dir, a sweep dir, or a BC/RL run dir.
+    dir: PathBuf,
+}
+
+/// Writes a rollout trace (`trace.jsonl`) for an RL run that has none, so the report can plot it.
+fn ensure_trace(run: &Path, sticks: usize) -> Result<()> {
+    let path = run.join("trace.jsonl");
+    if path.is_file() || !wiresort_rl::is_rl_run(run) {
+        return Ok(());
+    }
+    let env = wiresort_env::EnvConfig::for_sticks(sticks);
+    let (steps, _) = wiresort_rl::trace::trace_rollout(run, &env, wiresort_eval::eval_seed(1000, 0))
+        .with_context(|| format!("tracing a rollout of {}", run.display()))?;
+    let text: String =
+        steps.iter().map(|s| serde_json::to_string(s).map(|l| l + "\n")).collect::<Result<_, _>>()?;
+    crate::table::atomic_write(&path, text.as_bytes())
+}
+
+/// Writes the report of `dir` (tracing one rollout of each RL run first) and returns its path.
+pub fn write_report(dir: &Path) -> Result<PathBuf> {
+    if wiresort_rl::is_rl_run(dir) {
+        let m = wiresort_rl::policy::load_meta(dir)?;
+        ensure_trace(dir, m.obs_layout.sticks())?;
+    }
+    let residual = dir.join("residual");
+    if wiresort_rl::is_rl_run(&residual) {
+        let m = wiresort_rl::policy::load_meta(&residual)?;
+        ensure_trace(&residual, m.obs_layout.sticks())?;
+    }
+    Ok(wiresort_report::write_report(dir)?)
+}
+
+/// `wiresort report DIR`.
+pub fn run(a: &ReportArgs) -> Result<()> {
+    let md = write_report(&a.dir)?;
+    println!("wrote {}", md.display());
+    Ok(())
+}

@@ -1,0 +1,153 @@
+//! Pipeline configs: typed, with the embedded `quick`, `n1`, `n2`.
+
+use serde::{Deserialize, Serialize};
+use wiresort_oracle::OrderMode;
+use wiresort_policy::{BcConfig, DpfmConfig};
+use wiresort_rl::RlConfig;
+
+use crate::PipelineError;
+
+/// The embedded configs by name.
+pub const EMBEDDED: [(&str, &str); 3] = [
+    ("quick", include_str!("../configs/quick.json")),
+    ("n1", include_str!("../configs/n1.json")),
+    ("n2", include_str!("../configs/n2.json")),
+];
+
+/// A whole pipeline.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PipelineConfig {
+    /// Short name (the default output directory is `runs/pipeline-NAME`).
+    pub name: String,
+    /// What the run is, printed at the start and in the report (e.g. that `quick` is a smoke run).
+    pub label: String,
+    /// Sticks.
+    pub sticks: usize,
+    /// Run seed: every stage derives its own from it.
+    pub seed: u64,
+    /// Demonstration collection.
+    pub collect: CollectStage,
+    /// Behaviour-cloning policies (each its own stage).
+    pub bc: Vec<BcStage>,
+    /// Residual TD3 on one of the BC policies.
+    pub residual: Option<ResidualStage>,
+    /// Final evaluation of every policy.
+    pub eval: EvalStage,
+}
+
+/// Demonstration collection.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CollectStage {
+    /// Successful demos to keep.
+    pub demos: usize,
+    /// Stick order mode.
+    pub order: OrderMode,
+    /// DART-style Gaussian noise on executed actions (labels stay the expert's).
+    pub action_noise: f64,
+}
+
+/// Which BC trainer.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", content = "config", rename_all = "snake_case")]
+pub enum BcKind {
+    /// MLP-BC.
+    MlpBc(BcConfig),
+    /// DPFM-BC.
+    Dpfm(DpfmConfig),
+}
+
+/// One behaviour-cloning stage.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BcStage {
+    /// Stage name (run dir `bc_NAME`).
+    pub name: String,
+    /// Trainer and its config.
+    #[serde(flatten)]
+    pub kind: BcKind,
+}
+
+/// Residual TD3.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ResidualStage {
+    /// Name of the BC stage whose policy is the frozen base.
+    pub base: String,
+    /// RL config (missing fields: the CPU preset).
+    pub config: RlConfig,
+}
+
+/// Evaluation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EvalStage {
+    /// Episodes per policy.
+    pub episodes: usize,
+    /// Evaluation seed (held-out resets).
+    pub seed: u64,
+}
+
+impl PipelineConfig {
+    /// An embedded config by name, or a JSON file.
+    pub fn load(name_or_file: &str) -> Result<Self, PipelineError> {
+        let (text, source) = match EMBEDDED.iter().find(|(n, _)| *n == name_or_file) {
+            Some((_, t)) => (t.to_string(), format!("embedded config `{name_or_file}`")),
+            None => {
+                let p = std::path::Path::new(name_or_file);
+                if !p.is_file() {
+                    let names: Vec<&str> = EMBEDDED.iter().map(|(n, _)| *n).collect();
+                    return Err(PipelineError::Config(format!(
+                        "`{name_or_file}` is neither an embedded config ({}) nor a file",
+                        names.join(", ")
+                    )));
+                }
+                let t = std::fs::read_to_string(p)
+                    .map_err(|e| PipelineError::Config(format!("{}: {e}", p.display())))?;
+                (t, p.display().to_string())
+            }
+        };
+        let c: Self =
+            serde_json::from_str(&text).map_err(|e| PipelineError::Config(format!("{source}: {e}")))?;
+        c.validate().map_err(|e| PipelineError::Config(format!("{source}: {e}")))?;
+        Ok(c)
+    }
+
+    /// Cross-field checks.
+    pub fn validate(&self) -> Result<(), String> {
+        let mut names: Vec<&str> = self.bc.iter().map(|b| b.name.as_str()).collect();
+        names.sort_unstable();
+        if names.windows(2).any(|w| w[0] == w[1]) {
+            return Err("`bc` stage names must be distinct".into());
+        }
+        if let Some(r) = &self.residual {
+            if !names.contains(&r.base.as_str()) {
+                return Err(format!("`residual.base` names `{}`, which is not a `bc` stage", r.base));
+            }
+            r.config.validate().map_err(|e| e.to_string())?;
+        }
+        if self.sticks == 0 || self.collect.demos == 0 || self.eval.episodes == 0 {
+            return Err("`sticks`, `collect.demos` and `eval.episodes` must be ≥ 1".into());
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn embedded_configs_parse_and_unknown_keys_are_named() {
+        for (n, _) in EMBEDDED {
+            let c = PipelineConfig::load(n).unwrap();
+            assert_eq!(c.name, n);
+        }
+        let mut v: serde_json::Value = serde_json::from_str(EMBEDDED[0].1).unwrap();
+        v["colect"] = serde_json::json!({});
+        let e = serde_json::from_value::<PipelineConfig>(v).unwrap_err().to_string();
+        assert!(e.contains("colect"), "{e}");
+        let e = PipelineConfig::load("nope").unwrap_err().to_string();
+        assert!(e.contains("quick, n1, n2"), "{e}");
+    }
+}

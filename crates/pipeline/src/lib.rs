@@ -1,0 +1,364 @@
+//! The whole pipeline as stages, each a run dir under one pipeline dir:
+//! `collect/demos.h5` → `bc_NAME/` (MLP-BC, DPFM-BC) → `residual/` → `eval/NAME.json`.
+//!
+//! A finished stage writes `stage.json` holding a content hash of its config and of the stages it
+//! depends on; a later run skips a stage whose hash matches, resumes one that was interrupted
+//! (the trainers' own `--resume`), and refuses one whose config changed (delete that stage's
+//! directory, or choose another pipeline dir). `pipeline.json` holds the resolved config.
+
+pub mod config;
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use tch::Device;
+use wiresort_dataset::{CollectOptions, collect};
+use wiresort_env::EnvConfig;
+use wiresort_env::rng::derive_seed;
+use wiresort_oracle::OracleConfig;
+use wiresort_policy::{EpochMetrics, load_policy, train_bc, train_dpfm};
+
+pub use config::{BcKind, BcStage, PipelineConfig};
+
+/// Errors of the pipeline.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum PipelineError {
+    /// The pipeline config is invalid.
+    #[error("pipeline config: {0}")]
+    Config(String),
+    /// A finished stage was produced by another config.
+    #[error("{}: stage `{stage}` was finished with another config (hash {found}, now {expected}); delete that directory to redo it, or use another --out", dir.display())]
+    Changed {
+        /// The stage.
+        stage: String,
+        /// Its directory.
+        dir: PathBuf,
+        /// Hash on disk.
+        found: String,
+        /// Hash of the current config.
+        expected: String,
+    },
+    /// File system.
+    #[error("{}: {message}", path.display())]
+    Io {
+        /// The path.
+        path: PathBuf,
+        /// What went wrong.
+        message: String,
+    },
+    /// A stage failed.
+    #[error("stage `{stage}`: {message}")]
+    Stage {
+        /// The stage.
+        stage: String,
+        /// Its error.
+        message: String,
+    },
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> PipelineError + '_ {
+    move |e| PipelineError::Io { path: path.to_path_buf(), message: e.to_string() }
+}
+
+fn stage_err(stage: &str) -> impl FnOnce(String) -> PipelineError + '_ {
+    move |message| PipelineError::Stage { stage: stage.to_string(), message }
+}
+
+/// FNV-1a 64 of `bytes`, hex.
+pub fn content_hash(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// The completion marker of a stage.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct StageMarker {
+    stage: String,
+    hash: String,
+}
+
+/// What happened to a stage.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// Its outputs existed with the same config hash.
+    Skipped,
+    /// It ran (from the start or resumed).
+    Ran,
+}
+
+/// Progress callbacks (the CLI draws bars from them).
+pub trait Observer: Send {
+    /// A stage starts (`resume`: continuing an interrupted run) or is skipped.
+    fn stage(&mut self, name: &str, outcome: Option<Outcome>, resume: bool);
+    /// A BC epoch finished.
+    fn bc_epoch(&mut self, _stage: &str, _m: &EpochMetrics, _epochs: usize) {}
+    /// An RL metrics record.
+    fn rl_record(&mut self, _stage: &str, _r: &wiresort_rl::Record, _steps: u64) {}
+    /// A demo was collected.
+    fn demo(&mut self, _done: usize, _total: usize) {}
+    /// A policy was evaluated.
+    fn evaluated(&mut self, _name: &str, _success: f64, _episodes: usize) {}
+}
+
+/// The summary of a pipeline run (`eval/summary.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// Config name.
+    pub name: String,
+    /// Config label.
+    pub label: String,
+    /// Per policy: (name, success rate, episodes, mean return, mean length).
+    pub policies: Vec<PolicyResult>,
+}
+
+/// One evaluated policy.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PolicyResult {
+    /// Stage name.
+    pub name: String,
+    /// Run dir.
+    pub run_dir: String,
+    /// Success rate (0–1).
+    pub success: f64,
+    /// Episodes.
+    pub episodes: usize,
+    /// Mean return.
+    pub return_mean: f64,
+    /// Mean length.
+    pub length_mean: f64,
+}
+
+/// What a stage does, given its directory and the observer.
+type StageBody<'b> = dyn FnMut(&Path, &mut dyn Observer) -> Result<(), PipelineError> + 'b;
+
+struct Runner<'a> {
+    dir: PathBuf,
+    obs: &'a mut dyn Observer,
+}
+
+impl Runner<'_> {
+    /// Runs `body(stage_dir, observer)` unless the stage is finished with `hash`.
+    fn stage(&mut self, name: &str, hash: &str, body: &mut StageBody<'_>) -> Result<Outcome, PipelineError> {
+        let sdir = self.dir.join(name);
+        let marker = sdir.join("stage.json");
+        if marker.is_file() {
+            let text = std::fs::read_to_string(&marker).map_err(io(&marker))?;
+            let m: StageMarker = serde_json::from_str(&text)
+                .map_err(|e| PipelineError::Io { path: marker.clone(), message: format!("invalid: {e}") })?;
+            if m.hash == hash {
+                self.obs.stage(name, Some(Outcome::Skipped), false);
+                return Ok(Outcome::Skipped);
+            }
+            return Err(PipelineError::Changed {
+                stage: name.into(),
+                dir: sdir,
+                found: m.hash,
+                expected: hash.into(),
+            });
+        }
+        let resume = sdir.exists();
+        std::fs::create_dir_all(&sdir).map_err(io(&sdir))?;
+        self.obs.stage(name, None, resume);
+        body(&sdir, &mut *self.obs)?;
+        let text = serde_json::to_string_pretty(&StageMarker { stage: name.into(), hash: hash.into() })
+            .map_err(|e| PipelineError::Config(e.to_string()))?;
+        let tmp = sdir.join(".stage.json.tmp");
+        std::fs::write(&tmp, text).map_err(io(&tmp))?;
+        std::fs::rename(&tmp, &marker).map_err(io(&marker))?;
+        self.obs.stage(name, Some(Outcome::Ran), resume);
+        Ok(Outcome::Ran)
+    }
+}
+
+fn hash_of(parts: &[&serde_json::Value]) -> String {
+    content_hash(serde_json::to_string(parts).expect("JSON").as_bytes())
+}
+
+/// Removes `dir`'s contents when it holds no resumable state file `state`.
+fn fresh_unless_resumable(dir: &Path, state: &str) -> Result<bool, PipelineError> {
+    if dir.join(state).is_file() {
+        return Ok(true);
+    }
+    std::fs::remove_dir_all(dir).map_err(io(dir))?;
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    Ok(false)
+}
+
+/// Runs (or continues) the pipeline `cfg` in `dir` on `device`.
+pub fn run(
+    cfg: &PipelineConfig,
+    dir: &Path,
+    device: Device,
+    obs: &mut dyn Observer,
+) -> Result<Summary, PipelineError> {
+    cfg.validate().map_err(PipelineError::Config)?;
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    let resolved = serde_json::to_string_pretty(cfg).map_err(|e| PipelineError::Config(e.to_string()))?;
+    std::fs::write(dir.join("pipeline.json"), resolved).map_err(io(dir))?;
+    let mut r = Runner { dir: dir.to_path_buf(), obs };
+    let env = EnvConfig::for_sticks(cfg.sticks);
+    let env_json = serde_json::to_value(&env).expect("JSON");
+    // Collect.
+    let c = &cfg.collect;
+    let collect_json =
+        serde_json::json!({ "collect": c, "sticks": cfg.sticks, "seed": cfg.seed, "env": env_json });
+    let collect_hash = hash_of(&[&collect_json]);
+    let demos = dir.join("collect").join("demos.h5");
+    r.stage("collect", &collect_hash, &mut |sdir, o| {
+        let out = sdir.join("demos.h5");
+        if out.is_file() {
+            return Ok(()); // written atomically: complete, only the marker was missing
+        }
+        let opts = CollectOptions {
+            env: env.clone(),
+            oracle: OracleConfig { action_noise: c.action_noise, ..OracleConfig::default() },
+            order: c.order,
+            demos: c.demos,
+            seed: derive_seed(cfg.seed, "collect", &[]),
+            workers: 0,
+            out,
+            failures_out: None,
+        };
+        let done = std::sync::atomic::AtomicUsize::new(0);
+        let total = c.demos;
+        let report = std::sync::Mutex::new(o);
+        collect(&opts, &|_| {
+            let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            if let Ok(mut o) = report.lock() {
+                o.demo(n.min(total), total);
+            }
+        })
+        .map(|_| ())
+        .map_err(|e| e.to_string())
+        .map_err(stage_err("collect"))
+    })?;
+    // Behaviour cloning.
+    let mut bc_hashes = std::collections::BTreeMap::new();
+    for b in &cfg.bc {
+        let name = format!("bc_{}", b.name);
+        let h = hash_of(&[&serde_json::to_value(b).expect("JSON"), &collect_hash.clone().into()]);
+        bc_hashes.insert(b.name.clone(), h.clone());
+        let seed = derive_seed(cfg.seed, "bc", &[]);
+        r.stage(&name, &h, &mut |sdir, o| {
+            let resume = fresh_unless_resumable(sdir, wiresort_policy::fit::TRAIN_STATE)?;
+            let mut on_epoch = |m: &EpochMetrics, epochs: usize| {
+                o.bc_epoch(&name, m, epochs);
+                std::ops::ControlFlow::Continue(())
+            };
+            let res = match &b.kind {
+                BcKind::MlpBc(bc) => {
+                    let bc = wiresort_policy::BcConfig {
+                        train: wiresort_policy::TrainConfig { seed, ..bc.train.clone() },
+                        ..bc.clone()
+                    };
+                    let e = bc.train.epochs;
+                    train_bc(&demos, sdir, &bc, device, resume, &mut |m| on_epoch(m, e))
+                }
+                BcKind::Dpfm(dp) => {
+                    let dp = wiresort_policy::DpfmConfig {
+                        train: wiresort_policy::TrainConfig { seed, ..dp.train.clone() },
+                        ..dp.clone()
+                    };
+                    let e = dp.train.epochs;
+                    train_dpfm(&demos, sdir, &dp, device, resume, &mut |m| on_epoch(m, e))
+                }
+            };
+            res.map(|_| ()).map_err(|e| e.to_string()).map_err(stage_err(&name))
+        })?;
+    }
+    // Residual RL.
+    let mut policies: Vec<(String, PathBuf, String)> = cfg
+        .bc
+        .iter()
+        .map(|b| (b.name.clone(), dir.join(format!("bc_{}", b.name)), bc_hashes[&b.name].clone()))
+        .collect();
+    if let Some(res) = &cfg.residual {
+        let base_hash = bc_hashes[&res.base].clone();
+        let rl = wiresort_rl::RlConfig { seed: derive_seed(cfg.seed, "residual", &[]), ..res.config.clone() };
+        let h = hash_of(&[
+            &serde_json::to_value(&rl).expect("JSON"),
+            &base_hash.into(),
+            &res.base.clone().into(),
+        ]);
+        let base_dir = dir.join(format!("bc_{}", res.base));
+        r.stage("residual", &h, &mut |sdir, o| {
+            let resume = fresh_unless_resumable(sdir, wiresort_rl::train::STATE_JSON)?;
+            let spec = wiresort_rl::RunSpec {
+                dataset: demos.clone(),
+                base: Some(base_dir.clone()),
+                out: sdir.to_path_buf(),
+                config: rl.clone(),
+                device,
+                resume,
+            };
+            wiresort_rl::train(&spec, &mut |rec| {
+                o.rl_record("residual", rec, rl.steps);
+                std::ops::ControlFlow::Continue(())
+            })
+            .map(|_| ())
+            .map_err(|e| e.to_string())
+            .map_err(stage_err("residual"))
+        })?;
+        policies.push(("residual".into(), dir.join("residual"), h));
+    }
+    // Evaluation.
+    let e = &cfg.eval;
+    let mut results = Vec::new();
+    for (name, run_dir, h) in &policies {
+        let stage = format!("eval_{name}");
+        let eh = hash_of(&[&serde_json::to_value(e).expect("JSON"), &h.clone().into()]);
+        r.stage(&stage, &eh, &mut |sdir, o| {
+            let report = evaluate(run_dir, &env, e.episodes, e.seed).map_err(stage_err(&stage))?;
+            let text =
+                serde_json::to_string_pretty(&report).map_err(|x| PipelineError::Config(x.to_string()))?;
+            std::fs::write(sdir.join("eval.json"), text).map_err(io(sdir))?;
+            o.evaluated(name, report.success_rate, report.episodes);
+            Ok(())
+        })?;
+        let path = dir.join(&stage).join("eval.json");
+        let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).map_err(io(&path))?)
+            .map_err(|x| PipelineError::Io { path: path.clone(), message: x.to_string() })?;
+        let f = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+        results.push(PolicyResult {
+            name: name.clone(),
+            run_dir: run_dir.display().to_string(),
+            success: f("success_rate"),
+            episodes: v["episodes"].as_u64().unwrap_or(0) as usize,
+            return_mean: f("return_mean"),
+            length_mean: f("length_mean"),
+        });
+    }
+    let summary = Summary { name: cfg.name.clone(), label: cfg.label.clone(), policies: results };
+    let path = dir.join("summary.json");
+    let text = serde_json::to_string_pretty(&summary).map_err(|x| PipelineError::Config(x.to_string()))?;
+    std::fs::write(&path, text).map_err(io(&path))?;
+    Ok(summary)
+}
+
+/// Evaluates a BC or RL run dir on `episodes` held-out episodes (2 workers).
+pub fn evaluate(
+    run_dir: &Path,
+    env: &EnvConfig,
+    episodes: usize,
+    seed: u64,
+) -> Result<wiresort_eval::EvalReport, String> {
+    tch::set_num_threads(1);
+    let layout = wiresort_env::ObsLayout::new(env.sticks);
+    let make = || -> Result<wiresort_eval::Actor, wiresort_eval::EvalError> {
+        let p: Box<dyn wiresort_policy::Policy> = if wiresort_rl::is_rl_run(run_dir) {
+            Box::new(
+                wiresort_rl::RlPolicy::load(run_dir, Device::Cpu, &layout)
+                    .map_err(|e| wiresort_eval::EvalError::Setup(e.to_string()))?,
+            )
+        } else {
+            load_policy(run_dir, Device::Cpu, &layout)?
+        };
+        Ok(wiresort_eval::Actor::Learned(p))
+    };
+    wiresort_eval::evaluate(env, &make, episodes, seed, 2, &|_| {}).map_err(|e| e.to_string())
+}

@@ -1,0 +1,59 @@
+//! The pipeline end to end on a tiny config: every stage runs once, a re-run skips them all, an
+//! interrupted residual stage resumes while finished stages are skipped, a changed config is
+//! refused with the stage named.
+
+use std::path::PathBuf;
+
+use tch::Device;
+use wiresort_pipeline::{Observer, Outcome, PipelineConfig, PipelineError, run};
+
+/// Records (stage, outcome) pairs.
+#[derive(Default)]
+struct Log(Vec<(String, Outcome, bool)>);
+
+impl Observer for Log {
+    fn stage(&mut self, name: &str, outcome: Option<Outcome>, resume: bool) {
+        if let Some(o) = outcome {
+            self.0.push((name.into(), o, resume));
+        }
+    }
+}
+
+fn tiny() -> PipelineConfig {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/tiny.json");
+    PipelineConfig::load(p.to_str().unwrap()).unwrap()
+}
+
+#[test]
+fn stages_run_once_skip_resume_and_refuse_a_changed_config() {
+    let d = std::env::temp_dir().join(format!("wiresort-pipeline-{}", std::process::id()));
+    std::fs::remove_dir_all(&d).ok();
+    let cfg = tiny();
+    let mut log = Log::default();
+    let s = run(&cfg, &d, Device::Cpu, &mut log).unwrap();
+    let names: Vec<&str> = log.0.iter().map(|x| x.0.as_str()).collect();
+    assert_eq!(names, ["collect", "bc_mlp", "bc_dpfm", "residual", "eval_mlp", "eval_dpfm", "eval_residual"]);
+    assert!(log.0.iter().all(|x| x.1 == Outcome::Ran && !x.2));
+    assert_eq!(s.policies.len(), 3);
+    assert!(s.policies.iter().all(|p| p.episodes == 3 && (0.0..=1.0).contains(&p.success)));
+    // Everything finished: a second run skips every stage and reports the same summary.
+    let mut again = Log::default();
+    assert_eq!(run(&cfg, &d, Device::Cpu, &mut again).unwrap(), s);
+    assert!(again.0.iter().all(|x| x.1 == Outcome::Skipped));
+    // A kill during the residual stage: its marker is gone, its last checkpoint is there.
+    std::fs::remove_file(d.join("residual/stage.json")).unwrap();
+    std::fs::remove_dir_all(d.join("eval_residual")).unwrap();
+    let mut resumed = Log::default();
+    run(&cfg, &d, Device::Cpu, &mut resumed).unwrap();
+    let ran: Vec<(&str, bool)> =
+        resumed.0.iter().filter(|x| x.1 == Outcome::Ran).map(|x| (x.0.as_str(), x.2)).collect();
+    assert_eq!(ran, [("residual", true), ("eval_residual", false)]);
+    // Another residual config: the finished stage refuses instead of silently mixing results.
+    let mut changed = cfg.clone();
+    changed.residual.as_mut().unwrap().config.alpha = 0.3;
+    match run(&changed, &d, Device::Cpu, &mut Log::default()) {
+        Err(PipelineError::Changed { stage, .. }) => assert_eq!(stage, "residual"),
+        other => panic!("expected a changed-config error, got {other:?}"),
+    }
+    std::fs::remove_dir_all(&d).ok();
+}

@@ -1,0 +1,458 @@
+//! Reports: `report.md` plus PNG plots for a BC run, an RL run, a sweep or a whole pipeline dir.
+//!
+//! Everything is read from the run dirs' contract files (`metrics.jsonl`, `eval*.json`,
+//! `trace.jsonl`, `summary.json`, `pipeline.json`, `collect/demos.h5`), so a report can be
+//! regenerated at any time without re-running anything.
+
+pub mod plot;
+pub mod stats;
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use serde_json::Value;
+
+use crate::plot::{Bar, Panel, Series};
+
+/// Errors of report generation.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ReportError {
+    /// A file could not be read or is malformed.
+    #[error("{}: {message}", path.display())]
+    Input {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// A plot could not be drawn or written.
+    #[error("{}: cannot draw: {message}", path.display())]
+    Plot {
+        /// The PNG.
+        path: PathBuf,
+        /// Why.
+        message: String,
+    },
+}
+
+fn input(path: &Path) -> impl Fn(String) -> ReportError + '_ {
+    move |message| ReportError::Input { path: path.to_path_buf(), message }
+}
+
+fn read_json(path: &Path) -> Result<Value, ReportError> {
+    let text = std::fs::read_to_string(path).map_err(|e| input(path)(e.to_string()))?;
+    serde_json::from_str(&text).map_err(|e| input(path)(format!("not JSON: {e}")))
+}
+
+fn read_jsonl(path: &Path) -> Result<Vec<Value>, ReportError> {
+    let text = std::fs::read_to_string(path).map_err(|e| input(path)(e.to_string()))?;
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, l)| serde_json::from_str(l).map_err(|e| input(path)(format!("line {}: {e}", i + 1))))
+        .collect()
+}
+
+fn num(v: &Value, k: &str) -> f64 {
+    v[k].as_f64().unwrap_or(f64::NAN)
+}
+
+/// The study's success rate for a policy of a pipeline, where it reported one.
+pub fn study_reference(sticks: usize, policy: &str) -> Option<f64> {
+    match (sticks, policy) {
+        (1, "mlp") => Some(0.94),
+        (1, "dpfm") => Some(0.82),
+        (1, "residual") => Some(0.99),
+        (1, "sac") => Some(0.33),
+        (2, "mlp") => Some(0.90),
+        (2, "dpfm") => Some(0.60),
+        (2, "residual") => Some(0.75),
+        _ => None,
+    }
+}
+
+/// A report being assembled: markdown text and the plots written so far.
+struct Doc {
+    dir: PathBuf,
+    md: String,
+}
+
+impl Doc {
+    fn image(&mut self, file: &str, caption: &str) {
+        let _ = writeln!(self.md, "![{caption}]({file})\n");
+    }
+
+    fn path(&self, file: &str) -> PathBuf {
+        self.dir.join(file)
+    }
+}
+
+/// BC learning curve of the run in `run` (metrics.jsonl with `epoch` records).
+fn bc_section(doc: &mut Doc, name: &str, run: &Path) -> Result<(), ReportError> {
+    let m = read_jsonl(&run.join("metrics.jsonl"))?;
+    let series = ["train_loss", "valid_loss"]
+        .iter()
+        .map(|k| Series {
+            name: k.replace('_', " "),
+            points: m.iter().map(|r| (num(r, "epoch"), num(r, k))).collect(),
+            dots: false,
+        })
+        .collect();
+    let file = format!("bc_{name}_loss.png");
+    plot::panels_png(
+        &doc.path(&file),
+        (1, 1),
+        &[Panel { title: format!("{name}: BC loss"), x: "epoch".into(), y: "loss".into(), series }],
+    )?;
+    let last = m.last().map(|r| (num(r, "epoch"), num(r, "valid_loss"))).unwrap_or((0.0, f64::NAN));
+    let _ = writeln!(
+        doc.md,
+        "### BC `{name}` ({})\n\n{} epochs, final validation loss {:.4}.\n",
+        run.display(),
+        last.0,
+        last.1
+    );
+    doc.image(&file, &format!("{name} loss"));
+    Ok(())
+}
+
+/// RL learning curves, residual histogram over training and the rollout trace of `run`.
+fn rl_section(doc: &mut Doc, name: &str, run: &Path) -> Result<(), ReportError> {
+    let m = read_jsonl(&run.join("metrics.jsonl"))?;
+    let train: Vec<&Value> = m.iter().filter(|r| r["kind"] == "train").collect();
+    let evals: Vec<&Value> = m.iter().filter(|r| r["kind"] == "eval").collect();
+    let pts = |rs: &[&Value], k: &str| -> Vec<(f64, f64)> {
+        rs.iter().map(|r| (num(r, "env_steps"), num(r, k))).collect()
+    };
+    let windows: Vec<&Value> = train.iter().copied().filter(|r| num(r, "window_episodes") > 0.0).collect();
+    let s = |name: &str, points: Vec<(f64, f64)>, dots: bool| Series { name: name.into(), points, dots };
+    let panels = [
+        Panel {
+            title: "success".into(),
+            x: "env steps".into(),
+            y: "success rate".into(),
+            series: vec![
+                s("training episodes", pts(&windows, "success"), false),
+                s("evaluation", pts(&evals, "success"), true),
+            ],
+        },
+        Panel {
+            title: "episode return".into(),
+            x: "env steps".into(),
+            y: "return".into(),
+            series: vec![
+                s("training episodes", pts(&windows, "episode_return"), false),
+                s("evaluation", pts(&evals, "episode_return"), true),
+            ],
+        },
+        Panel {
+            title: "critic".into(),
+            x: "env steps".into(),
+            y: "value".into(),
+            series: vec![
+                s("Q", pts(&train, "q"), false),
+                s("target Q", pts(&train, "target_q"), false),
+                s("advantage Q(a)−Q(a_base)", pts(&train, "advantage"), false),
+            ],
+        },
+        Panel {
+            title: "residual and losses".into(),
+            x: "env steps".into(),
+            y: "value".into(),
+            series: vec![
+                s("|α·residual|", pts(&train, "residual_l1"), false),
+                s("critic loss", pts(&train, "critic_loss"), false),
+                s("actor loss", pts(&train, "actor_loss"), false),
+            ],
+        },
+    ];
+    let file = format!("rl_{name}_curves.png");
+    plot::panels_png(&doc.path(&file), (2, 2), &panels)?;
+    let _ = writeln!(doc.md, "### RL `{name}` ({})\n", run.display());
+    if let Some(last) = evals.last() {
+        let _ = writeln!(
+            doc.md,
+            "Last periodic evaluation at {} env steps: {:.1} % over {} episodes.\n",
+            num(last, "env_steps"),
+            100.0 * num(last, "success"),
+            num(last, "episodes")
+        );
+    }
+    doc.image(&file, &format!("{name} learning curves"));
+    let xs: Vec<f64> = train.iter().map(|r| num(r, "env_steps")).collect();
+    let cols: Vec<Vec<u64>> = train
+        .iter()
+        .map(|r| {
+            r["residual_hist"]
+                .as_array()
+                .map(|a| a.iter().map(|v| v.as_u64().unwrap_or(0)).collect())
+                .unwrap_or_default()
+        })
+        .collect();
+    if !cols.is_empty() {
+        let file = format!("rl_{name}_residual_hist.png");
+        plot::heatmap_png(
+            &doc.path(&file),
+            "executed residual values over training (each column scaled to its max)",
+            "env steps",
+            "residual (before α)",
+            &xs,
+            &cols,
+            (-1.0, 1.0),
+        )?;
+        doc.image(&file, "residual histogram");
+    }
+    let trace = run.join("trace.jsonl");
+    if trace.is_file() {
+        let t = read_jsonl(&trace)?;
+        let p = |k: &str| t.iter().map(|r| (num(r, "t"), num(r, k))).collect::<Vec<_>>();
+        let panels = [
+            Panel {
+                title: "critic value of the executed action".into(),
+                x: "step".into(),
+                y: "Q".into(),
+                series: vec![s("Q(a_final)", p("q_final"), false), s("sticks placed", p("placed"), false)],
+            },
+            Panel {
+                title: "advantage and residual".into(),
+                x: "step".into(),
+                y: "value".into(),
+                series: vec![
+                    s("Q(a_final) − Q(a_base)", p("advantage"), false),
+                    s("|α·residual|", p("residual_l1"), false),
+                ],
+            },
+        ];
+        let file = format!("rl_{name}_trace.png");
+        plot::panels_png(&doc.path(&file), (2, 1), &panels)?;
+        doc.image(&file, "rollout trace");
+    }
+    Ok(())
+}
+
+/// One evaluated policy for the summary table and the charts.
+struct Evaluated {
+    name: String,
+    successes: usize,
+    episodes: usize,
+    ret: f64,
+    lengths: Vec<f64>,
+}
+
+fn read_eval(name: &str, path: &Path) -> Result<Evaluated, ReportError> {
+    let v = read_json(path)?;
+    let per = v["per_episode"].as_array().ok_or_else(|| input(path)("`per_episode` is missing".into()))?;
+    Ok(Evaluated {
+        name: name.into(),
+        successes: per.iter().filter(|e| e["success"] == true).count(),
+        episodes: per.len(),
+        ret: num(&v, "return_mean"),
+        lengths: per.iter().map(|e| num(e, "length")).collect(),
+    })
+}
+
+fn eval_section(doc: &mut Doc, sticks: usize, evals: &[Evaluated]) -> Result<(), ReportError> {
+    let _ = writeln!(
+        doc.md,
+        "## Evaluation\n\n| policy | success (95 % Wilson interval) | episodes | mean return | study |\n|---|---|---|---|---|"
+    );
+    let mut bars = Vec::new();
+    for e in evals {
+        let (lo, hi) = stats::wilson(e.successes, e.episodes);
+        let p = e.successes as f64 / e.episodes.max(1) as f64;
+        let study = study_reference(sticks, &e.name);
+        let _ = writeln!(
+            doc.md,
+            "| {} | {:.1} % ({:.1}–{:.1} %) | {} | {:.1} | {} |",
+            e.name,
+            100.0 * p,
+            100.0 * lo,
+            100.0 * hi,
+            e.episodes,
+            e.ret,
+            study.map_or("—".into(), |s| format!("{:.0} %", 100.0 * s))
+        );
+        bars.push(Bar { label: e.name.clone(), value: p, interval: (lo, hi), reference: study });
+    }
+    doc.md.push('\n');
+    plot::bars_png(
+        &doc.path("success.png"),
+        "Success per policy (black: 95 % Wilson interval, red: the study)",
+        "success (%)",
+        &bars,
+        true,
+    )?;
+    doc.image("success.png", "success per policy");
+    let groups: Vec<(String, Vec<f64>)> = evals.iter().map(|e| (e.name.clone(), e.lengths.clone())).collect();
+    plot::histogram_png(&doc.path("episode_lengths.png"), "Episode lengths", "steps", &groups, 25)?;
+    doc.image("episode_lengths.png", "episode lengths");
+    Ok(())
+}
+
+/// Mean steps per phase over the demos of `dataset`.
+fn phase_section(doc: &mut Doc, dataset: &Path) -> Result<(), ReportError> {
+    let f = wiresort_dataset::DemoFile::open(dataset).map_err(|e| input(dataset)(e.to_string()))?;
+    let mut sums = [0f64; wiresort_oracle::Phase::COUNT];
+    let n = f.len().min(200);
+    for i in 0..n {
+        let d = f.demo(i).map_err(|e| input(dataset)(e.to_string()))?;
+        for &p in d.phase.iter() {
+            sums[(p as usize).min(sums.len() - 1)] += 1.0;
+        }
+    }
+    let bars: Vec<Bar> = wiresort_oracle::Phase::ALL
+        .iter()
+        .zip(sums)
+        .map(|(ph, s)| {
+            let v = s / n.max(1) as f64;
+            Bar { label: ph.name().into(), value: v, interval: (v, v), reference: None }
+        })
+        .collect();
+    plot::bars_png(
+        &doc.path("phase_durations.png"),
+        &format!("Mean steps per phase and demo (first {n} demos)"),
+        "steps",
+        &bars,
+        false,
+    )?;
+    let _ = writeln!(doc.md, "## Demonstrations\n\n{} demos in `{}`.\n", f.len(), dataset.display());
+    doc.image("phase_durations.png", "phase durations");
+    Ok(())
+}
+
+/// Writes `report.md` and its PNGs into `dir` (a pipeline dir, a sweep dir, or a run dir) and
+/// returns the path of `report.md`.
+pub fn write_report(dir: &Path) -> Result<PathBuf, ReportError> {
+    let mut doc = Doc { dir: dir.to_path_buf(), md: String::new() };
+    if dir.join("pipeline.json").is_file() {
+        let cfg = read_json(&dir.join("pipeline.json"))?;
+        let sticks = cfg["sticks"].as_u64().unwrap_or(1) as usize;
+        let _ = writeln!(
+            doc.md,
+            "# wiresort pipeline `{}`\n\n> {}\n",
+            cfg["name"].as_str().unwrap_or("?"),
+            cfg["label"].as_str().unwrap_or("")
+        );
+        let env = wiresort_env::EnvConfig::for_sticks(sticks);
+        plot::geometry_png(&doc.path("geometry.png"), &env, 30)?;
+        doc.image("geometry.png", "task geometry");
+        let mut evals = Vec::new();
+        let mut names: Vec<String> = cfg["bc"]
+            .as_array()
+            .map(|a| a.iter().filter_map(|b| b["name"].as_str().map(String::from)).collect())
+            .unwrap_or_default();
+        if !cfg["residual"].is_null() {
+            names.push("residual".into());
+        }
+        for n in &names {
+            let e = dir.join(format!("eval_{n}")).join("eval.json");
+            if e.is_file() {
+                evals.push(read_eval(n, &e)?);
+            }
+        }
+        if !evals.is_empty() {
+            eval_section(&mut doc, sticks, &evals)?;
+        }
+        let demos = dir.join("collect").join("demos.h5");
+        if demos.is_file() {
+            phase_section(&mut doc, &demos)?;
+        }
+        let _ = writeln!(doc.md, "## Training\n");
+        for n in &names {
+            let run = if n == "residual" { dir.join("residual") } else { dir.join(format!("bc_{n}")) };
+            if !run.join("metrics.jsonl").is_file() {
+                continue;
+            }
+            if n == "residual" { rl_section(&mut doc, n, &run)? } else { bc_section(&mut doc, n, &run)? }
+        }
+    } else if dir.join("summary.json").is_file() && read_json(&dir.join("summary.json"))?.as_array().is_some()
+    {
+        sweep_section(&mut doc, dir)?;
+    } else if dir.join("rl_policy.json").is_file() {
+        let _ = writeln!(doc.md, "# wiresort RL run `{}`\n", dir.display());
+        rl_section(&mut doc, "run", dir)?;
+        add_run_evals(&mut doc, dir)?;
+    } else if dir.join("checkpoint.json").is_file() {
+        let _ = writeln!(doc.md, "# wiresort BC run `{}`\n", dir.display());
+        bc_section(&mut doc, "run", dir)?;
+        add_run_evals(&mut doc, dir)?;
+    } else {
+        return Err(input(dir)("not a pipeline, sweep or run directory (no pipeline.json, summary.json, rl_policy.json or checkpoint.json)".into()));
+    }
+    let md = dir.join("report.md");
+    std::fs::write(&md, &doc.md).map_err(|e| input(&md)(e.to_string()))?;
+    Ok(md)
+}
+
+/// Evaluation files `eval_*.json` of a single run dir.
+fn add_run_evals(doc: &mut Doc, dir: &Path) -> Result<(), ReportError> {
+    let mut evals = Vec::new();
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| input(dir)(e.to_string()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with("eval") && n.ends_with(".json"))
+        })
+        .collect();
+    files.sort();
+    for f in &files {
+        let stem = f.file_stem().and_then(|s| s.to_str()).unwrap_or("eval").to_string();
+        evals.push(read_eval(&stem, f)?);
+    }
+    if !evals.is_empty() {
+        eval_section(doc, 0, &evals)?;
+    }
+    Ok(())
+}
+
+/// A sweep dir: `summary.json` rows with `alpha`, `offline_frac`, `success`.
+fn sweep_section(doc: &mut Doc, dir: &Path) -> Result<(), ReportError> {
+    let rows = read_json(&dir.join("summary.json"))?;
+    let rows = rows.as_array().cloned().unwrap_or_default();
+    let _ = writeln!(
+        doc.md,
+        "# wiresort sweep `{}`\n\n| α | offline fraction | success | return |\n|---|---|---|---|",
+        dir.display()
+    );
+    let mut fracs: Vec<f64> = rows.iter().map(|r| num(r, "offline_frac")).collect();
+    fracs.sort_by(f64::total_cmp);
+    fracs.dedup();
+    for r in &rows {
+        let _ = writeln!(
+            doc.md,
+            "| {} | {} | {:.1} % | {:.1} |",
+            num(r, "alpha"),
+            num(r, "offline_frac"),
+            100.0 * num(r, "success"),
+            num(r, "return")
+        );
+    }
+    doc.md.push('\n');
+    let series = fracs
+        .iter()
+        .map(|&f| Series {
+            name: format!("offline fraction {f}"),
+            points: rows
+                .iter()
+                .filter(|r| num(r, "offline_frac") == f)
+                .map(|r| (num(r, "alpha"), num(r, "success")))
+                .collect(),
+            dots: true,
+        })
+        .collect();
+    plot::panels_png(
+        &doc.path("sweep.png"),
+        (1, 1),
+        &[Panel {
+            title: "final success per residual scale".into(),
+            x: "α".into(),
+            y: "success rate".into(),
+            series,
+        }],
+    )?;
+    doc.image("sweep.png", "sweep");
+    Ok(())
+}
