@@ -43,6 +43,8 @@ enum Command {
     /// The whole pipeline (collect → BC → residual RL → eval → report), resumable; `--config
     /// quick` is a minutes-long smoke run, `n1`/`n2` the study's tasks.
     Pipeline(commands::pipeline::PipelineArgs),
+    /// Render rollouts of a policy (or the expert) to GIFs with MuJoCo's offscreen renderer.
+    Render(commands::render::RenderArgs),
     /// Write report.md and PNG plots for a run or pipeline directory.
     Report(commands::report::ReportArgs),
     /// Evaluate a trained policy (or the expert) on held-out seeds.
@@ -163,6 +165,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Eval(a) => commands::learn::eval(&a),
         Command::Pipeline(a) => commands::pipeline::run(&a),
         Command::Report(a) => commands::report::run(&a),
+        Command::Render(a) => commands::render::run(&a),
         Command::Oracle(OracleCommand::Stats(a)) => commands::oracle::stats(&a),
         Command::Demo(a) => commands::demo::run(&a),
     }

@@ -125,7 +125,7 @@ fn bad_input_gives_clear_errors() {
 fn help_explains_every_subcommand() {
     let o = wiresort(&["--help"]);
     let text = String::from_utf8_lossy(&o.stdout);
-    for cmd in ["env", "bench", "demo"] {
+    for cmd in ["env", "bench", "demo", "pipeline", "report", "render", "sweep"] {
         assert!(text.contains(cmd), "{text}");
     }
     let o = wiresort(&["env", "rollout", "--help"]);
@@ -136,6 +136,11 @@ fn help_explains_every_subcommand() {
         (&["train", "bc", "--help"][..], "--resume"),
         (&["dataset", "--help"][..], "chunks"),
         (&["bench", "--help"][..], "train"),
+        (&["train", "residual", "--help"][..], "--offline-frac"),
+        (&["train", "sac", "--help"][..], "--preset"),
+        (&["sweep", "residual", "--help"][..], "--alphas"),
+        (&["pipeline", "--help"][..], "quick"),
+        (&["bench", "rl", "--help"][..], "--obs-dim"),
     ] {
         let o = wiresort(path);
         assert!(String::from_utf8_lossy(&o.stdout).contains(expect), "{path:?} lacks {expect}");
@@ -277,4 +282,36 @@ fn train_bc_and_dpfm_then_eval_smoke() {
         stdout_json(&wiresort(&["eval", "--policy", "oracle", "--sticks", "1", "--episodes", "2", "--json"]));
     assert_eq!(o["success_rate"], 1.0);
     std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn render_writes_a_gif_or_says_why_not() {
+    let d = temp_dir("render");
+    let out = d.join("video");
+    let o = wiresort(&[
+        "render",
+        "--policy",
+        "oracle",
+        "--episodes",
+        "1",
+        "--every",
+        "25",
+        "--width",
+        "64",
+        "--height",
+        "48",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    if !o.status.success() {
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("EGL"), "a failure must name the missing renderer: {err}");
+        eprintln!("SKIPPED render smoke test: no offscreen renderer on this machine ({err})");
+        return;
+    }
+    let gif = std::fs::read(out.join("episode_0.gif")).unwrap();
+    assert!(gif.starts_with(b"GIF89a") && gif.len() > 1_000, "{} bytes", gif.len());
+    assert_eq!(u16::from_le_bytes([gif[6], gif[7]]), 64, "GIF width");
+    assert_eq!(u16::from_le_bytes([gif[8], gif[9]]), 48, "GIF height");
+    std::fs::remove_dir_all(d).ok();
 }

@@ -269,6 +269,13 @@ impl WireSortEnv {
         &self.physics
     }
 
+    /// Mutable physics, for offscreen renderers (which update their scene from MuJoCo's data):
+    /// changing the state through it outside [`WireSortEnv::step`] breaks the episode's
+    /// determinism.
+    pub fn physics_mut(&mut self) -> &mut Physics {
+        &mut self.physics
+    }
+
     /// Applies `actions` from reset `seed` and returns the observations: row 0 after reset, row k
     /// after action k−1. Stops early if the episode ends.
     pub fn rollout(&mut self, seed: u64, actions: &[Action]) -> Result<Vec<Vec<f32>>, EnvError> {

@@ -20,6 +20,9 @@ pub enum SimError {
         /// The name looked up.
         name: String,
     },
+    /// Offscreen rendering failed (no EGL, or the renderer refused).
+    #[error("rendering: {0}")]
+    Render(String),
     /// An unsupported number of sticks.
     #[error("sticks = {0} is out of range: expected 1..={max}", max = crate::mjcf::MAX_STICKS)]
     StickCount(usize),

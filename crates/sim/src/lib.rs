@@ -8,6 +8,8 @@ pub mod gripper;
 pub mod mjcf;
 pub mod osc;
 pub mod physics;
+#[cfg(feature = "render")]
+pub mod render;
 pub mod rotation;
 
 pub use error::{Divergence, SimError};

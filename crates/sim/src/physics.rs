@@ -169,6 +169,12 @@ impl Physics {
         self.data.model()
     }
 
+    /// The simulation data (for the renderer's scene update).
+    #[cfg(feature = "render")]
+    pub(crate) fn data_mut(&mut self) -> &mut MjData<Arc<MjModel>> {
+        &mut self.data
+    }
+
     /// Resets to arm posture `arm_q`, fingers at their reset opening, zero velocities, the given
     /// stick poses and goal marker poses (missing entries stay parked off the table), then runs
     /// `mj_forward`. The controller's goal and the gripper command are reset too.

@@ -7,5 +7,6 @@ pub mod env;
 pub mod learn;
 pub mod oracle;
 pub mod pipeline;
+pub mod render;
 pub mod report;
 pub mod rl;
