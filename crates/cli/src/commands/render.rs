@@ -82,7 +82,7 @@ pub fn run(a: &RenderArgs) -> Result<()> {
             };
             let step = env.step(&action)?;
             t += 1;
-            if t % a.every == 0 || step.done() {
+            if t.is_multiple_of(a.every) || step.done() {
                 frames.push(renderer.frame(env.physics_mut())?);
             }
             if step.done() {
