@@ -109,6 +109,8 @@ pub struct TrainRecord {
     pub actor_updates: u64,
     /// Env steps per second of wall time over the window.
     pub steps_per_s: f64,
+    /// Wall-clock seconds of training so far (over all sessions of a resumed run).
+    pub wall_s: f64,
 }
 
 /// A periodic evaluation.
@@ -169,7 +171,7 @@ impl Window {
         self.steps += 1;
     }
 
-    fn record(&self, env_steps: u64, episodes: u64, wall: f64) -> TrainRecord {
+    fn record(&self, env_steps: u64, episodes: u64, wall: f64, total_wall: f64) -> TrainRecord {
         let mean = |s: f64, n: u64| if n == 0 { 0.0 } else { s / n as f64 };
         TrainRecord {
             env_steps,
@@ -190,6 +192,7 @@ impl Window {
             critic_updates: self.critic_n,
             actor_updates: self.actor_n,
             steps_per_s: if wall > 0.0 { self.steps as f64 / wall } else { 0.0 },
+            wall_s: total_wall,
         }
     }
 }
@@ -208,6 +211,8 @@ struct Progress {
     update_rng: [u64; 4],
     window: Window,
     metrics_len: u64,
+    /// Wall seconds of training up to the last log record.
+    wall_s: f64,
 }
 
 /// One environment with its base policy and n-step accumulator.
@@ -336,6 +341,7 @@ pub fn train(
         update_rng: Rng::substream(cfg.seed, "update", &[]).state(),
         window: Window::default(),
         metrics_len: 0,
+        wall_s: 0.0,
     };
     let metrics = out.join(METRICS);
     if spec.resume {
@@ -453,7 +459,8 @@ pub fn train(
         let mut records = Vec::new();
         if p.env_steps >= p.next_log {
             let wall = window_start.elapsed().as_secs_f64();
-            records.push(Record::Train(p.window.record(p.env_steps, p.episodes, wall)));
+            p.wall_s += wall;
+            records.push(Record::Train(p.window.record(p.env_steps, p.episodes, wall, p.wall_s)));
             p.window = Window::default();
             p.next_log += cfg.log_every;
             window_start = Instant::now();

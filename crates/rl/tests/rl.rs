@@ -87,7 +87,9 @@ fn records(out: &Path) -> Vec<Record> {
         .unwrap()
         .lines()
         .map(|l| match serde_json::from_str(l).unwrap() {
-            Record::Train(t) => Record::Train(wiresort_rl::train::TrainRecord { steps_per_s: 0.0, ..t }),
+            Record::Train(t) => {
+                Record::Train(wiresort_rl::train::TrainRecord { steps_per_s: 0.0, wall_s: 0.0, ..t })
+            }
             e => e,
         })
         .collect()
@@ -106,7 +108,11 @@ fn residual_td3_is_reproducible_learns_and_resumes_exactly() {
     assert_eq!(sa.env_steps, 600);
     go(&spec(&data, Some(&base), &b, tiny(Algo::ResidualTd3), false)).unwrap();
     let ra = records(&a);
-    assert_eq!(ra, records(&b), "same seed, same metrics");
+    let rb = records(&b);
+    for (x, y) in ra.iter().zip(&rb) {
+        assert_eq!(x, y, "same seed, same metrics");
+    }
+    assert_eq!(ra.len(), rb.len());
     assert!(actor_bytes(&a) == actor_bytes(&b), "same seed, same actor");
     // The critic learns: its loss falls from the first window with updates to the last.
     let losses: Vec<f64> = ra
