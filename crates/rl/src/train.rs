@@ -427,30 +427,17 @@ pub fn train(
         let before = p.env_steps;
         p.env_steps += collected;
         if online.len() as u64 >= cfg.learning_starts.min(cfg.buffer_capacity as u64) && collected > 0 {
+            let sample = |rng: &mut Rng| {
+                mixed_batch(&offline.buffer, &online, cfg.batch_size, cfg.offline_frac, rng, dev)
+            };
             for _ in 0..cfg.critic_updates as u64 * collected {
-                let batch = mixed_batch(
-                    &offline.buffer,
-                    &online,
-                    cfg.batch_size,
-                    cfg.offline_frac,
-                    &mut batch_rng,
-                    dev,
-                );
-                let s = agent.update_critic(&batch, &mut update_rng);
+                let s = agent.update_critic(&sample(&mut batch_rng), &mut update_rng);
                 finite("critic loss", s.loss, p.env_steps)?;
                 p.window.add_critic(s);
             }
             for step in before + 1..=p.env_steps {
                 if step > cfg.warmup_steps && step % cfg.actor_every as u64 == 0 {
-                    let batch = mixed_batch(
-                        &offline.buffer,
-                        &online,
-                        cfg.batch_size,
-                        cfg.offline_frac,
-                        &mut batch_rng,
-                        dev,
-                    );
-                    let s = agent.update_actor(&batch, &mut update_rng);
+                    let s = agent.update_actor(&sample(&mut batch_rng), &mut update_rng);
                     finite("actor loss", s.loss, p.env_steps)?;
                     p.window.add_actor(s);
                 }
