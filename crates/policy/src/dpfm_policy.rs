@@ -68,7 +68,7 @@ impl DpfmPolicy {
         unet.validate().map_err(|message| PolicyError::Checkpoint { path: dir.join(META), message })?;
         let io = InputPipeline::new(meta, dir);
         let mut vs = nn::VarStore::new(device);
-        let net = Unet1d::new(&vs.root(), 7, io.input_dim(), &unet);
+        let net = crate::fit::init_locked(|| Unet1d::new(&vs.root(), 7, io.input_dim(), &unet));
         load_weights(&mut vs, dir)?;
         Ok(Self {
             _vs: vs,

@@ -81,10 +81,20 @@ impl TrainConfig {
 /// substream of `seed`, under a process-wide lock so concurrent runs cannot interleave their
 /// draws; sets the intra-op thread count to `threads`.
 pub fn seeded_init<T>(seed: u64, threads: usize, build: impl FnOnce() -> T) -> T {
+    init_locked(|| {
+        tch::set_num_threads(threads.max(1) as i32);
+        tch::manual_seed(Rng::substream(seed, "init", &[]).next_u64() as i64);
+        build()
+    })
+}
+
+/// Runs `build` under the lock of [`seeded_init`] without seeding: every construction of a
+/// network draws its initial weights from libtorch's global generator (even one whose weights
+/// are then loaded from a checkpoint), so a policy loaded on another thread must not draw while
+/// a seeded initialisation is under way.
+pub fn init_locked<T>(build: impl FnOnce() -> T) -> T {
     static INIT: std::sync::Mutex<()> = std::sync::Mutex::new(());
     let _guard = INIT.lock().unwrap_or_else(|e| e.into_inner());
-    tch::set_num_threads(threads.max(1) as i32);
-    tch::manual_seed(Rng::substream(seed, "init", &[]).next_u64() as i64);
     build()
 }
 

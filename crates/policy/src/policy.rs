@@ -131,7 +131,7 @@ impl MlpPolicy {
         };
         let io = InputPipeline::new(meta.clone(), dir);
         let mut vs = nn::VarStore::new(device);
-        let net = Mlp::new(&vs.root(), io.input_dim(), 7, mlp);
+        let net = crate::fit::init_locked(|| Mlp::new(&vs.root(), io.input_dim(), 7, mlp));
         load_weights(&mut vs, dir)?;
         Ok(Self { _vs: vs, net, io, device })
     }

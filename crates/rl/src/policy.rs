@@ -149,7 +149,7 @@ impl RlPolicy {
         }
         let base = if meta.has_base { Some(load_policy(&dir.join(BASE_DIR), device, layout)?) } else { None };
         let mut vs = nn::VarStore::new(device);
-        let actor = build_actor(&vs.root(), &meta);
+        let actor = wiresort_policy::fit::init_locked(|| build_actor(&vs.root(), &meta));
         let w = dir.join(ACTOR);
         vs.load(&w).map_err(|e| RlError::Checkpoint { path: w.clone(), message: e.to_string() })?;
         Ok(Self { meta, base, _vs: vs, actor, device })

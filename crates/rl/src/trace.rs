@@ -37,7 +37,7 @@ pub fn trace_rollout(dir: &Path, env_cfg: &EnvConfig, seed: u64) -> Result<(Vec<
     let mut p = RlPolicy::load(dir, Device::Cpu, &layout)?;
     let meta = p.meta().clone();
     let mut vs = nn::VarStore::new(Device::Cpu);
-    let critic = build_critic(&vs.root(), &meta);
+    let critic = wiresort_policy::fit::init_locked(|| build_critic(&vs.root(), &meta));
     let w = dir.join(CRITIC);
     vs.load(&w).map_err(|e| RlError::Checkpoint { path: w.clone(), message: e.to_string() })?;
     let mut env = WireSortEnv::new(env_cfg.clone())?;
