@@ -262,6 +262,10 @@ impl Agent {
         let q = self.q(&b.obs, &action);
         let temp = self.temperature();
         let loss = match &logp {
+            None if self.cfg.residual_penalty > 0.0 => {
+                let scale = q.abs().mean(Kind::Float).detach() * self.cfg.residual_penalty;
+                -q.mean(Kind::Float) + scale * residual.square().mean(Kind::Float)
+            }
             None => -q.mean(Kind::Float),
             Some(l) => (l * temp - q.amin(0, false)).mean(Kind::Float),
         };
@@ -384,6 +388,48 @@ mod tests {
             }
         }
         assert!(seen.iter().all(|&c| c > 150), "every head is used: {seen:?}");
+    }
+
+    #[test]
+    fn the_residual_penalty_pulls_a_large_residual_back_to_the_base() {
+        let cfg = RlConfig {
+            hidden: vec![16],
+            batch_size: 64,
+            actor_lr: 1e-2,
+            residual_penalty: 5.0,
+            precision: crate::config::Precision::F32,
+            ..RlConfig::cpu()
+        };
+        tch::manual_seed(0);
+        let mut agent = Agent::new(&cfg, 5, Device::Cpu);
+        // Push the actor's head bias so the residual starts near +1 everywhere.
+        tch::no_grad(|| {
+            for (k, mut v) in agent.actor.vs.variables() {
+                if k == "l1.b" {
+                    let _ = v.fill_(3.0);
+                }
+            }
+        });
+        let f = (Kind::Float, Device::Cpu);
+        let b = crate::replay::Batch {
+            obs: Tensor::randn([64, 5], f),
+            base: Tensor::zeros([64, 7], f),
+            action: Tensor::zeros([64, 7], f),
+            reward: Tensor::ones([64, 1], f),
+            next_obs: Tensor::randn([64, 5], f),
+            next_base: Tensor::zeros([64, 7], f),
+            discount: Tensor::zeros([64, 1], f),
+        };
+        let mut rng = Rng::from_seed(0);
+        for _ in 0..50 {
+            agent.update_critic(&b, &mut rng);
+        }
+        let first = agent.update_actor(&b, &mut rng).residual_l1;
+        let mut last = first;
+        for _ in 0..200 {
+            last = agent.update_actor(&b, &mut rng).residual_l1;
+        }
+        assert!(first > 0.15 && last < 0.5 * first, "|α·r| {first} → {last}");
     }
 
     #[test]

@@ -74,6 +74,10 @@ pub struct RlConfig {
     pub target_noise: f64,
     /// ... clipped to ± this.
     pub target_noise_clip: f64,
+    /// Weight β of a penalty on the residual's size in the TD3 actor loss,
+    /// −mean Q + β·mean|Q|·mean(r²) (TD3+BC-style: the base is the behaviour to stay near; the
+    /// Q magnitude makes β scale-free). 0 is the study's plain objective.
+    pub residual_penalty: f64,
     /// SAC: initial entropy temperature.
     pub sac_init_temperature: f64,
     /// Total env steps.
@@ -130,6 +134,7 @@ impl RlConfig {
             explore_std: 0.1,
             target_noise: 0.2,
             target_noise_clip: 0.5,
+            residual_penalty: 0.0,
             sac_init_temperature: 0.1,
             steps: 466_000,
             envs: 1,
@@ -204,6 +209,9 @@ impl RlConfig {
         }
         if self.actor_every == 0 || self.log_every == 0 || self.checkpoint_every == 0 {
             return bad("actor_every/log_every/checkpoint_every", "must be ≥ 1");
+        }
+        if !(self.residual_penalty >= 0.0 && self.residual_penalty.is_finite()) {
+            return bad("residual_penalty", "must be ≥ 0");
         }
         if self.algo == Algo::Sac && self.alpha != 1.0 {
             return bad("alpha", "is 1 for SAC (it learns the whole action)");
