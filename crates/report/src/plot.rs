@@ -183,7 +183,7 @@ pub fn bars_png(path: &Path, title: &str, y: &str, bars: &[Bar], percent: bool) 
             .map_err(|e| e.to_string())?;
         for (i, b) in bars.iter().enumerate() {
             let x = i as f64;
-            let c = color(i);
+            let c = color(0); // one colour for every bar: red is the reference tick's
             chart
                 .draw_series([Rectangle::new(
                     [(x - 0.35, 0.0), (x + 0.35, k * b.value)],
