@@ -16,7 +16,7 @@ use wiresort_dataset::{CollectOptions, collect};
 use wiresort_env::EnvConfig;
 use wiresort_env::rng::derive_seed;
 use wiresort_oracle::OracleConfig;
-use wiresort_policy::{EpochMetrics, load_policy, train_bc, train_dpfm};
+use wiresort_policy::{EpochMetrics, train_bc, train_dpfm};
 
 pub use config::{BcKind, BcStage, PipelineConfig};
 
@@ -63,16 +63,6 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> PipelineError + '_ {
 
 fn stage_err(stage: &str) -> impl FnOnce(String) -> PipelineError + '_ {
     move |message| PipelineError::Stage { stage: stage.to_string(), message }
-}
-
-/// FNV-1a 64 of `bytes`, hex.
-pub fn content_hash(bytes: &[u8]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    format!("{h:016x}")
 }
 
 /// The completion marker of a stage.
@@ -176,7 +166,7 @@ impl Runner<'_> {
 }
 
 fn hash_of(parts: &[&serde_json::Value]) -> String {
-    content_hash(serde_json::to_string(parts).expect("JSON").as_bytes())
+    wiresort_policy::checkpoint::fnv1a_hex(serde_json::to_string(parts).expect("JSON").as_bytes())
 }
 
 /// Removes `dir`'s contents when it holds no resumable state file `state`.
@@ -350,14 +340,8 @@ pub fn evaluate(
     tch::set_num_threads(1);
     let layout = wiresort_env::ObsLayout::new(env.sticks);
     let make = || -> Result<wiresort_eval::Actor, wiresort_eval::EvalError> {
-        let p: Box<dyn wiresort_policy::Policy> = if wiresort_rl::is_rl_run(run_dir) {
-            Box::new(
-                wiresort_rl::RlPolicy::load(run_dir, Device::Cpu, &layout)
-                    .map_err(|e| wiresort_eval::EvalError::Setup(e.to_string()))?,
-            )
-        } else {
-            load_policy(run_dir, Device::Cpu, &layout)?
-        };
+        let p = wiresort_rl::policy::load_any(run_dir, Device::Cpu, &layout)
+            .map_err(|e| wiresort_eval::EvalError::Setup(e.to_string()))?;
         Ok(wiresort_eval::Actor::Learned(p))
     };
     wiresort_eval::evaluate(env, &make, episodes, seed, 2, &|_| {}).map_err(|e| e.to_string())

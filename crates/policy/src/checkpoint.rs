@@ -122,11 +122,15 @@ pub fn weights_path(dir: &Path) -> PathBuf {
 
 /// FNV-1a 64 of a file's bytes (hex).
 pub fn fingerprint(path: &Path) -> Result<String, PolicyError> {
-    let bytes = std::fs::read(path).map_err(io(path))?;
+    Ok(fnv1a_hex(&std::fs::read(path).map_err(io(path))?))
+}
+
+/// FNV-1a 64 of `bytes`, as 16 hex digits.
+pub fn fnv1a_hex(bytes: &[u8]) -> String {
     let mut h: u64 = 0xCBF2_9CE4_8422_2325;
-    for b in bytes {
+    for &b in bytes {
         h ^= b as u64;
         h = h.wrapping_mul(0x0000_0100_0000_01B3);
     }
-    Ok(format!("{h:016x}"))
+    format!("{h:016x}")
 }

@@ -60,6 +60,24 @@ pub fn is_rl_run(dir: &Path) -> bool {
     dir.join(RL_META).is_file()
 }
 
+/// Loads the policy of any run dir: an RL run (base + actor) or a BC checkpoint.
+pub fn load_any(dir: &Path, device: Device, layout: &ObsLayout) -> Result<Box<dyn Policy>, RlError> {
+    if is_rl_run(dir) {
+        Ok(Box::new(RlPolicy::load(dir, device, layout)?))
+    } else {
+        Ok(load_policy(dir, device, layout)?)
+    }
+}
+
+/// The stick count a run dir's policy was trained for (RL or BC).
+pub fn run_sticks(dir: &Path) -> Result<usize, RlError> {
+    if is_rl_run(dir) {
+        Ok(load_meta(dir)?.obs_layout.sticks())
+    } else {
+        Ok(wiresort_policy::checkpoint::load_meta(dir)?.obs_layout.sticks())
+    }
+}
+
 /// Reads `dir/rl_policy.json`.
 pub fn load_meta(dir: &Path) -> Result<RlPolicyMeta, RlError> {
     let path = dir.join(RL_META);

@@ -10,7 +10,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use wiresort_eval::{Actor, EvalError, evaluate};
 use wiresort_policy::{
     BcConfig, ChunkConfig, Condition, DpfmConfig, DpfmModel, DpfmPolicy, EpochMetrics, NoiseMode, NormKind,
-    TrainConfig, TrainReport, UnetConfig, load_policy, train_bc, train_dpfm,
+    TrainConfig, TrainReport, UnetConfig, train_bc, train_dpfm,
 };
 
 use super::oracle::{Order, episode_bar};
@@ -339,13 +339,10 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         match &args.checkpoint {
             Some(dir) => {
                 let layout = wiresort_env::ObsLayout::new(sticks);
-                if wiresort_rl::is_rl_run(dir) {
-                    let p = wiresort_rl::RlPolicy::load(dir, tch::Device::Cpu, &layout)
-                        .map_err(|e| EvalError::Setup(e.to_string()))?;
-                    return Ok(Actor::Learned(Box::new(p)));
-                }
                 if args.exec.is_none() && args.euler_steps.is_none() && args.noise.is_none() {
-                    return Ok(Actor::Learned(load_policy(dir, tch::Device::Cpu, &layout)?));
+                    let p = wiresort_rl::policy::load_any(dir, tch::Device::Cpu, &layout)
+                        .map_err(|e| EvalError::Setup(e.to_string()))?;
+                    return Ok(Actor::Learned(p));
                 }
                 let mut p = DpfmPolicy::load(dir, tch::Device::Cpu)?;
                 p.io().check_layout(&layout)?;

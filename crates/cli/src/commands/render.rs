@@ -44,19 +44,16 @@ pub fn run(a: &RenderArgs) -> Result<()> {
     use wiresort_oracle::{Expert, OracleConfig};
     use wiresort_policy::Policy;
     let sticks = match &a.checkpoint {
-        Some(d) if wiresort_rl::is_rl_run(d) => wiresort_rl::policy::load_meta(d)?.obs_layout.sticks(),
-        Some(d) => wiresort_policy::checkpoint::load_meta(d)?.obs_layout.sticks(),
+        Some(d) => wiresort_rl::policy::run_sticks(d)?,
         None if a.policy.is_some() => a.sticks,
         None => bail!("give --checkpoint RUN_DIR or --policy oracle"),
     };
     let layout = ObsLayout::new(sticks);
-    let mut policy: Option<Box<dyn Policy>> = match &a.checkpoint {
-        Some(d) if wiresort_rl::is_rl_run(d) => {
-            Some(Box::new(wiresort_rl::RlPolicy::load(d, tch::Device::Cpu, &layout)?))
-        }
-        Some(d) => Some(wiresort_policy::load_policy(d, tch::Device::Cpu, &layout)?),
-        None => None,
-    };
+    let mut policy: Option<Box<dyn Policy>> = a
+        .checkpoint
+        .as_ref()
+        .map(|d| wiresort_rl::policy::load_any(d, tch::Device::Cpu, &layout))
+        .transpose()?;
     let mut env = WireSortEnv::new(EnvConfig::for_sticks(sticks))?;
     let mut renderer = wiresort_sim::render::Renderer::new(env.physics(), a.width, a.height)
         .context("`wiresort render` needs an EGL library (e.g. Debian's libegl1 + libgl1-mesa-dri for software rendering)")?;
