@@ -231,30 +231,44 @@ fn load_state(path: &Path, obj: &mut dyn Objective, opt: &mut AdamW) -> Result<P
     Ok(p)
 }
 
-/// Writes `config` to `dir/config.json`, or, when resuming, checks it equals the stored one (the
-/// error lists the differing fields).
+/// Writes `config` to `dir/config.json` (atomically), or, when resuming, checks it equals the stored
+/// one (the error lists the differing fields). Fields named in `extendable` (dotted paths such as
+/// `rl.steps`) may differ on resume: they set how long a run goes on, not what it computes, so a
+/// finished or interrupted run can be continued further; the stored config is then rewritten.
 pub fn write_or_check_config(
     dir: &Path,
     config: &serde_json::Value,
     resume: bool,
+    extendable: &[&str],
 ) -> Result<(), PolicyError> {
     let path = dir.join("config.json");
     if resume {
         let text = std::fs::read_to_string(&path).map_err(io(&path))?;
         let stored: serde_json::Value = serde_json::from_str(&text)
             .map_err(|e| PolicyError::Checkpoint { path: path.clone(), message: format!("invalid: {e}") })?;
-        if &stored != config {
-            let differing = differing_keys(&stored, config, "");
+        if &stored == config {
+            return Ok(());
+        }
+        let differing = differing_keys(&stored, config, "");
+        let fixed: Vec<&String> = differing.iter().filter(|k| !extendable.contains(&k.as_str())).collect();
+        if !fixed.is_empty() {
+            let list: Vec<&str> = fixed.iter().map(|k| k.as_str()).collect();
             return Err(PolicyError::Invalid(format!(
-                "{}: cannot resume with another config; differing fields: {}",
+                "{}: cannot resume with another config; differing fields: {}{}",
                 path.display(),
-                differing.join(", ")
+                list.join(", "),
+                if extendable.is_empty() {
+                    String::new()
+                } else {
+                    format!(" (only {} may change on resume)", extendable.join(", "))
+                }
             )));
         }
-        return Ok(());
     }
     let text = serde_json::to_string_pretty(config).map_err(|e| PolicyError::Invalid(e.to_string()))?;
-    std::fs::write(&path, text).map_err(io(&path))
+    let tmp = path.with_extension("json.tmp");
+    std::fs::write(&tmp, text).map_err(io(&tmp))?;
+    std::fs::rename(&tmp, &path).map_err(io(&path))
 }
 
 fn differing_keys(a: &serde_json::Value, b: &serde_json::Value, prefix: &str) -> Vec<String> {
@@ -304,7 +318,7 @@ pub fn fit(
         )));
     }
     std::fs::create_dir_all(run_dir).map_err(io(run_dir))?;
-    write_or_check_config(run_dir, config, resume)?;
+    write_or_check_config(run_dir, config, resume, &[])?;
 
     let mut opt =
         AdamW::new(obj.vars(), AdamWConfig { weight_decay: cfg.weight_decay, ..Default::default() });

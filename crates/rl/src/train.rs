@@ -42,6 +42,10 @@ pub const STATE_JSON: &str = "train_state.json";
 pub const METRICS: &str = "metrics.jsonl";
 /// Bins of the residual histogram over [−1, 1] (residual units, before α).
 pub const HIST_BINS: usize = 20;
+/// Config fields that `--resume` may change: how long the run goes on, how often it logs and
+/// evaluates, and its thread count (a resumed run with another thread count continues correctly
+/// but not bit for bit). Extending a run continues from its last checkpoint.
+pub const EXTENDABLE: &[&str] = &["rl.steps", "rl.log_every", "rl.eval_every", "rl.eval_episodes", "rl.threads"];
 
 /// Inputs of a run.
 #[derive(Debug, Clone)]
@@ -312,7 +316,7 @@ pub fn train(
         "base": spec.base.as_ref().map(|b| b.display().to_string()),
         "env": env_cfg,
     });
-    write_or_check_config(out, &resolved, spec.resume)?;
+    write_or_check_config(out, &resolved, spec.resume, EXTENDABLE)?;
     let meta = RlPolicyMeta {
         algo: cfg.algo,
         alpha: cfg.alpha,

@@ -132,6 +132,11 @@ fn residual_td3_is_reproducible_learns_and_resumes_exactly() {
     go(&spec(&data, Some(&base), &c, tiny(Algo::ResidualTd3), true)).unwrap();
     assert_eq!(records(&c), ra, "resumed metrics equal the uninterrupted run's");
     assert!(actor_bytes(&c) == actor_bytes(&a), "resumed actor equals the uninterrupted run's");
+    // A finished run can be extended: `steps` may change on resume, the config records it.
+    let longer = RlConfig { steps: 700, ..tiny(Algo::ResidualTd3) };
+    assert_eq!(go(&spec(&data, Some(&base), &c, longer, true)).unwrap().env_steps, 700);
+    let stored = std::fs::read_to_string(c.join("config.json")).unwrap();
+    assert!(stored.contains("\"steps\": 700"), "extended config recorded: {stored}");
     // A fresh run refuses a directory that already holds one.
     assert!(go(&spec(&data, Some(&base), &a, tiny(Algo::ResidualTd3), false)).is_err());
     std::fs::remove_dir_all(d).ok();

@@ -104,7 +104,8 @@ pub struct RlArgs {
     /// libtorch threads.
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Continue the interrupted run in --out from its last checkpoint (same config).
+    /// Continue the run in --out from its last checkpoint: the same config, except that --steps,
+    /// --threads and the log/evaluation schedule may change (so a finished run can be extended).
     #[arg(long)]
     pub resume: bool,
     /// Where to train.
