@@ -192,6 +192,22 @@ fn save_state(path: &Path, obj: &dyn Objective, opt: &AdamW, p: &Progress) -> Re
     std::fs::rename(&tmp, path).map_err(io(path))
 }
 
+/// Copies the tensors `named["{prefix}.{variable}"]` into every variable of `vs`, checking that
+/// each is present with the variable's shape (the error names the key).
+pub fn copy_named_into(vs: &VarStore, named: &BTreeMap<String, Tensor>, prefix: &str) -> Result<(), String> {
+    tch::no_grad(|| {
+        for (k, mut v) in vs.variables() {
+            let key = format!("{prefix}.{k}");
+            let src = named.get(&key).ok_or_else(|| format!("`{key}` is missing"))?;
+            if src.size() != v.size() {
+                return Err(format!("`{key}` has shape {:?}, the network {:?}", src.size(), v.size()));
+            }
+            v.copy_(src);
+        }
+        Ok(())
+    })
+}
+
 fn load_state(path: &Path, obj: &mut dyn Objective, opt: &mut AdamW) -> Result<Progress, PolicyError> {
     let bad = |message: String| PolicyError::Checkpoint { path: path.to_path_buf(), message };
     let named: BTreeMap<String, Tensor> = Tensor::read_safetensors(path)
@@ -212,20 +228,7 @@ fn load_state(path: &Path, obj: &mut dyn Objective, opt: &mut AdamW) -> Result<P
         best: get("progress.best")?.double_value(&[0]),
         rng: Rng::from_state(rng),
     };
-    tch::no_grad(|| -> Result<(), PolicyError> {
-        for (k, mut v) in obj.vars().variables() {
-            let src = get(&format!("model.{k}"))?;
-            if src.size() != v.size() {
-                return Err(bad(format!(
-                    "`model.{k}` has shape {:?}, the network {:?}",
-                    src.size(),
-                    v.size()
-                )));
-            }
-            v.copy_(src);
-        }
-        Ok(())
-    })?;
+    copy_named_into(obj.vars(), &named, "model").map_err(bad)?;
     opt.load_state(&named, &path.display().to_string())?;
     obj.load_extra_state(&named, path)?;
     Ok(p)

@@ -11,6 +11,7 @@ use std::path::Path;
 
 use tch::{Device, Kind, Tensor, nn};
 use wiresort_env::Rng;
+use wiresort_policy::fit::copy_named_into;
 use wiresort_policy::{AdamW, AdamWConfig};
 
 use crate::config::{Algo, RlConfig};
@@ -314,23 +315,7 @@ impl Agent {
     /// Restores what [`Agent::to_named`] wrote; `source` names the file in errors.
     pub fn load_named(&mut self, named: &BTreeMap<String, Tensor>, source: &Path) -> Result<(), RlError> {
         let bad = |m: String| RlError::Checkpoint { path: source.to_path_buf(), message: m };
-        let load_vs = |p: &str, vs: &nn::VarStore| -> Result<(), RlError> {
-            tch::no_grad(|| {
-                for (k, mut v) in vs.variables() {
-                    let key = format!("{p}.{k}");
-                    let src = named.get(&key).ok_or_else(|| bad(format!("`{key}` is missing")))?;
-                    if src.size() != v.size() {
-                        return Err(bad(format!(
-                            "`{key}` has shape {:?}, the network {:?}",
-                            src.size(),
-                            v.size()
-                        )));
-                    }
-                    v.copy_(src);
-                }
-                Ok(())
-            })
-        };
+        let load_vs = |p: &str, vs: &nn::VarStore| copy_named_into(vs, named, p).map_err(bad);
         load_vs("actor", &self.actor.vs)?;
         load_vs("actor_target", &self.actor_target.vs)?;
         load_vs("critic", &self.critic.vs)?;

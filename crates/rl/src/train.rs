@@ -302,7 +302,9 @@ pub fn train(
     let make_base = || -> Result<Option<Box<dyn Policy>>, RlError> {
         base_dir.as_ref().map(|d| load_policy(d, Device::Cpu, &layout)).transpose().map_err(RlError::from)
     };
-    let action_norm = match make_base()? {
+    // The first worker's base, loaded here for the action normaliser the replay data needs.
+    let mut first_base = Some(make_base()?);
+    let action_norm = match first_base.as_ref().and_then(|b| b.as_ref()) {
         Some(b) => b.action_norm().clone(),
         None => {
             Normalizer { kind: wiresort_policy::NormKind::Minmax, shift: vec![0.0; 7], scale: vec![1.0; 7] }
@@ -361,7 +363,10 @@ pub fn train(
         .map(|i| -> Result<Worker, RlError> {
             let mut w = Worker {
                 env: WireSortEnv::with_model(env_cfg.clone(), model.clone())?,
-                base: make_base()?,
+                base: match first_base.take() {
+                    Some(b) => b,
+                    None => make_base()?,
+                },
                 acc: NStep::new(cfg.n_step, cfg.gamma),
                 obs: Vec::new(),
                 episode: p.worker_episodes[i],
