@@ -45,7 +45,8 @@ pub const HIST_BINS: usize = 20;
 /// Config fields that `--resume` may change: how long the run goes on, how often it logs and
 /// evaluates, and its thread count (a resumed run with another thread count continues correctly
 /// but not bit for bit). Extending a run continues from its last checkpoint.
-pub const EXTENDABLE: &[&str] = &["rl.steps", "rl.log_every", "rl.eval_every", "rl.eval_episodes", "rl.threads"];
+pub const EXTENDABLE: &[&str] =
+    &["rl.steps", "rl.log_every", "rl.eval_every", "rl.eval_episodes", "rl.threads"];
 
 /// Inputs of a run.
 #[derive(Debug, Clone)]
