@@ -171,6 +171,23 @@ fn run(cli: Cli) -> Result<()> {
     }
 }
 
+/// Keeps freed tensor memory in the heap for reuse. With glibc's defaults every tensor above the
+/// (dynamic) mmap threshold is a fresh `mmap`, and touching its pages again costs page faults on
+/// every training step: at the study's RL sizes (4 MB activations) that was 17 % of an update
+/// (`wiresort bench rl`: 192 → 160 ms per env step, study f32, 2 threads). Allocations up to
+/// 32 MB (glibc's cap) now come from the heap, and the heap is trimmed only above 1 GiB free.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn tune_allocator() {
+    // SAFETY: mallopt only sets allocator parameters; called before any other thread starts.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 1 << 30);
+    }
+}
+
+#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+fn tune_allocator() {}
+
 fn main() -> ExitCode {
     // Behave like other command-line tools when the reader of stdout goes away (`| head`):
     // end quietly instead of panicking on a broken pipe.
@@ -178,6 +195,7 @@ fn main() -> ExitCode {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+    tune_allocator();
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

@@ -22,6 +22,11 @@ use crate::replay::Batch;
 /// SAC's log-std range.
 const LOG_STD: (f64, f64) = (-5.0, 2.0);
 
+/// Rows of each actor batch on which the advantage diagnostic is measured: a mean over 128
+/// samples per update (thousands per log window) is plenty, and it costs a quarter of a critic
+/// forward at batch 512 instead of a whole one.
+pub const ADVANTAGE_ROWS: usize = 128;
+
 /// What one update reports (means over the batch).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct CriticStats {
@@ -40,7 +45,7 @@ pub struct CriticStats {
 pub struct ActorStats {
     /// Actor loss.
     pub loss: f64,
-    /// Mean over heads of Q(s, a_final) − Q(s, a_base).
+    /// Mean over heads of Q(s, a_final) − Q(s, a_base), over the first [`ADVANTAGE_ROWS`] rows.
     pub advantage: f64,
     /// Mean |α·residual|.
     pub residual_l1: f64,
@@ -280,7 +285,11 @@ impl Agent {
         if self.cfg.algo == Algo::ResidualTd3 {
             polyak(&self.actor_target.vs, &self.actor.vs, self.cfg.tau);
         }
-        let advantage = tch::no_grad(|| (&q - self.q(&b.obs, &b.base)).mean(Kind::Float).double_value(&[]));
+        let advantage = tch::no_grad(|| {
+            let n = (rows.min(ADVANTAGE_ROWS)) as i64;
+            let q_base = self.q(&b.obs.narrow(0, 0, n), &b.base.narrow(0, 0, n));
+            (q.narrow(1, 0, n) - q_base).mean(Kind::Float).double_value(&[])
+        });
         ActorStats {
             loss: loss.double_value(&[]),
             advantage,

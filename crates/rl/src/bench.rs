@@ -4,7 +4,8 @@
 //! and twice that backward. A critic update is critic forward and backward (3F_c), target critic
 //! forward (F_c) and target actor forward (F_a). An actor update is actor forward and backward
 //! (3F_a), critic forward and backward to its input only (2F_c: the critic is frozen, so no
-//! weight gradients) and one more critic forward for the advantage (F_c).
+//! weight gradients) and one more critic forward for the advantage on
+//! [`ADVANTAGE_ROWS`](crate::agent::ADVANTAGE_ROWS) of the B rows.
 
 use std::time::Instant;
 
@@ -17,16 +18,21 @@ use crate::config::{Precision, RlConfig};
 use crate::nets::EnsembleMlp;
 use crate::replay::Batch;
 
-/// Dense GFLOP/s of an n×n matmul in `kind` on the current thread count.
+/// Dense GFLOP/s of an n×n matmul in `kind` on the current thread count: the best of `reps`
+/// timed products (clock boosts and neighbours make single timings vary by ±15 % here, and a
+/// peak is a best case).
 pub fn matmul_peak(kind: Kind, n: i64, reps: usize) -> f64 {
     let a = Tensor::randn([n, n], (Kind::Float, Device::Cpu)).to_kind(kind);
     let b = Tensor::randn([n, n], (Kind::Float, Device::Cpu)).to_kind(kind);
     let _ = a.matmul(&b);
-    let t = Instant::now();
-    for _ in 0..reps {
-        let _ = a.matmul(&b);
-    }
-    2.0 * (n * n * n) as f64 * reps as f64 / t.elapsed().as_secs_f64() / 1e9
+    let best = (0..reps.max(1))
+        .map(|_| {
+            let t = Instant::now();
+            let _ = a.matmul(&b);
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min);
+    2.0 * (n * n * n) as f64 / best / 1e9
 }
 
 /// Forward FLOPs of an MLP ensemble.
@@ -63,26 +69,33 @@ fn random_batch(rows: usize, obs_dim: usize) -> Batch {
     }
 }
 
-/// Times `steps` critic and actor updates of `cfg` on random batches (after 5 untimed ones).
+/// The median ms of `steps` timed calls of `f` after 5 untimed ones (the median, because
+/// neighbours on a shared machine make single calls vary by tens of per cent).
+fn median_ms(steps: usize, f: &mut dyn FnMut()) -> f64 {
+    for _ in 0..5 {
+        f();
+    }
+    let mut ms: Vec<f64> = (0..steps.max(1))
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    ms.sort_by(f64::total_cmp);
+    ms[ms.len() / 2]
+}
+
+/// Median times of `steps` critic and actor updates of `cfg` on random batches (after 5 untimed ones).
 pub fn bench_updates(cfg: &RlConfig, obs_dim: usize, steps: usize) -> UpdateBench {
     tch::manual_seed(0);
     let mut agent = Agent::new(cfg, obs_dim, Device::Cpu);
     let batch = random_batch(cfg.batch_size, obs_dim);
     let mut rng = Rng::from_seed(0);
-    let time = |f: &mut dyn FnMut()| {
-        for _ in 0..5 {
-            f();
-        }
-        let t = Instant::now();
-        for _ in 0..steps {
-            f();
-        }
-        t.elapsed().as_secs_f64() * 1e3 / steps as f64
-    };
-    let critic_ms = time(&mut || {
+    let critic_ms = median_ms(steps, &mut || {
         agent.update_critic(&batch, &mut rng);
     });
-    let actor_ms = time(&mut || {
+    let actor_ms = median_ms(steps, &mut || {
         agent.update_actor(&batch, &mut rng);
     });
     let mut dims = vec![obs_dim + 7];
@@ -96,8 +109,9 @@ pub fn bench_updates(cfg: &RlConfig, obs_dim: usize, steps: usize) -> UpdateBenc
     let f_c = mlp_flops(cfg.critics, b, &fc(1));
     let f_a = mlp_flops(1, b, &fc(7));
     let per_actor = 1.0 / cfg.actor_every as f64;
+    let f_adv = mlp_flops(cfg.critics, b.min(crate::agent::ADVANTAGE_ROWS), &fc(1));
     let step_gflop =
-        (cfg.critic_updates as f64 * (4.0 * f_c + f_a) + per_actor * (3.0 * f_a + 3.0 * f_c)) / 1e9;
+        (cfg.critic_updates as f64 * (4.0 * f_c + f_a) + per_actor * (3.0 * f_a + 2.0 * f_c + f_adv)) / 1e9;
     let step_ms = cfg.critic_updates as f64 * critic_ms + per_actor * actor_ms;
     UpdateBench { critic_ms, actor_ms, step_ms, step_gflop, gflops: step_gflop / (step_ms / 1e3) }
 }
@@ -114,19 +128,13 @@ pub fn bench_ensemble_layout(cfg: &RlConfig, obs_dim: usize, steps: usize) -> (f
             EnsembleMlp::new(&(vs.root() / format!("s{i}")), 1, input, &cfg.hidden, 1, None, cfg.precision)
         })
         .collect();
-    let time = |f: &dyn Fn() -> Tensor| {
-        for _ in 0..3 {
-            f().backward();
-        }
-        let t = Instant::now();
-        for _ in 0..steps {
-            f().backward();
-        }
-        t.elapsed().as_secs_f64() * 1e3 / steps as f64
-    };
-    let a = time(&|| batched.forward(&x).sum(Kind::Float));
-    let b = time(&|| {
-        separate.iter().map(|n| n.forward(&x).sum(Kind::Float)).fold(Tensor::from(0f32), |s, v| s + v)
+    let a = median_ms(steps, &mut || batched.forward(&x).sum(Kind::Float).backward());
+    let b = median_ms(steps, &mut || {
+        separate
+            .iter()
+            .map(|n| n.forward(&x).sum(Kind::Float))
+            .fold(Tensor::from(0f32), |s, v| s + v)
+            .backward()
     });
     (a, b)
 }
