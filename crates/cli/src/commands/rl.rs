@@ -39,7 +39,7 @@ pub enum PrecisionArg {
     Bf16,
 }
 
-/// Options shared by the RL commands. Values apply in this order: `--preset`, then `--config`
+/// Options shared by the RL commands. Values apply in this order: `--preset` (on `--resume`: the run's stored config), then `--config`
 /// (a JSON object with any of the config's fields), then the individual flags.
 #[derive(Args, Debug, Clone)]
 pub struct RlArgs {
@@ -104,8 +104,9 @@ pub struct RlArgs {
     /// libtorch threads.
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Continue the run in --out from its last checkpoint: the same config, except that --steps,
-    /// --threads and the log/evaluation schedule may change (so a finished run can be extended).
+    /// Continue the run in --out from its last checkpoint with its stored config (flags left out
+    /// keep their stored values); --steps, --threads and the log/evaluation schedule may change
+    /// (so a finished run can be extended), other fields must match.
     #[arg(long)]
     pub resume: bool,
     /// Where to train.
@@ -120,6 +121,20 @@ impl RlArgs {
             (Algo::Sac, _) => RlConfig::sac(),
             (_, Preset::Cpu) => RlConfig::cpu(),
             (_, Preset::Study) => RlConfig::study(),
+        };
+        // On --resume the run's stored config takes the preset's place, so a flag left out keeps
+        // its stored value (not the preset's); the flags given are then checked by the trainer
+        // against the fields that may change.
+        let stored = self.out.join("config.json");
+        let preset = if self.resume && stored.exists() {
+            let text =
+                std::fs::read_to_string(&stored).with_context(|| format!("reading {}", stored.display()))?;
+            let v: serde_json::Value =
+                serde_json::from_str(&text).with_context(|| format!("{}: not JSON", stored.display()))?;
+            serde_json::from_value(v["rl"].clone())
+                .with_context(|| format!("{}: field `rl` is not a valid RL config", stored.display()))?
+        } else {
+            preset
         };
         let mut c = match &self.config {
             None => preset,
@@ -314,4 +329,40 @@ pub fn sweep(a: &SweepResidualArgs) -> Result<()> {
     }
     println!("summary: {}", summary.display());
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cmd {
+        #[command(flatten)]
+        rl: RlArgs,
+    }
+
+    #[test]
+    fn resume_keeps_the_stored_values_of_flags_left_out() {
+        let dir = std::env::temp_dir().join(format!("wiresort-rl-args-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let out = dir.to_str().unwrap();
+        let stored = RlConfig { eval_episodes: 30, alpha: 0.3, steps: 1000, ..RlConfig::cpu() };
+        let json = serde_json::json!({ "rl": stored, "dataset": "d.h5" });
+        std::fs::write(dir.join("config.json"), json.to_string()).unwrap();
+        let parse = |extra: &[&str]| {
+            let args = [&["x", "--dataset", "d.h5", "--out", out][..], extra].concat();
+            Cmd::parse_from(args).rl.config(Algo::ResidualTd3).unwrap()
+        };
+        // Without --resume the preset's values apply; with it, the stored ones, and a flag given
+        // still wins.
+        assert_eq!(parse(&[]).eval_episodes, RlConfig::cpu().eval_episodes);
+        let resumed = parse(&["--resume", "--steps", "5000"]);
+        assert_eq!((resumed.eval_episodes, resumed.alpha, resumed.steps), (30, 0.3, 5000));
+        std::fs::write(dir.join("config.json"), r#"{"rl": {"alpha": "big"}}"#).unwrap();
+        let args = ["x", "--dataset", "d.h5", "--out", out, "--resume"];
+        let e = Cmd::parse_from(args).rl.config(Algo::ResidualTd3).unwrap_err();
+        assert!(format!("{e:#}").contains("config.json: field `rl`"), "{e:#}");
+        std::fs::remove_dir_all(dir).ok();
+    }
 }
