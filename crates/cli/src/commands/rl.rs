@@ -39,8 +39,9 @@ pub enum PrecisionArg {
     Bf16,
 }
 
-/// Options shared by the RL commands. Values apply in this order: `--preset` (on `--resume`: the run's stored config), then `--config`
-/// (a JSON object with any of the config's fields), then the individual flags.
+/// Options shared by the RL commands. Values apply in this order: `--preset` (on `--resume`: the
+/// run's stored config instead), then `--config` (a JSON object with any of the config's fields),
+/// then the individual flags.
 #[derive(Args, Debug, Clone)]
 pub struct RlArgs {
     /// Demonstrations (offline replay half and observation normaliser).
