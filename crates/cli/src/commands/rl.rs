@@ -118,24 +118,17 @@ pub struct RlArgs {
 impl RlArgs {
     /// The resolved config for `algo`.
     pub fn config(&self, algo: Algo) -> Result<RlConfig> {
-        let preset = match (algo, self.preset) {
-            (Algo::Sac, _) => RlConfig::sac(),
-            (_, Preset::Cpu) => RlConfig::cpu(),
-            (_, Preset::Study) => RlConfig::study(),
-        };
         // On --resume the run's stored config takes the preset's place, so a flag left out keeps
         // its stored value (not the preset's); the flags given are then checked by the trainer
         // against the fields that may change.
-        let stored = self.out.join("config.json");
-        let preset = if self.resume && stored.exists() {
-            let text =
-                std::fs::read_to_string(&stored).with_context(|| format!("reading {}", stored.display()))?;
-            let v: serde_json::Value =
-                serde_json::from_str(&text).with_context(|| format!("{}: not JSON", stored.display()))?;
-            serde_json::from_value(v["rl"].clone())
-                .with_context(|| format!("{}: field `rl` is not a valid RL config", stored.display()))?
+        let preset = if self.resume && self.out.join(RUN_CONFIG).exists() {
+            stored_field(&self.out, "rl")?
         } else {
-            preset
+            match (algo, self.preset) {
+                (Algo::Sac, _) => RlConfig::sac(),
+                (_, Preset::Cpu) => RlConfig::cpu(),
+                (_, Preset::Study) => RlConfig::study(),
+            }
         };
         let mut c = match &self.config {
             None => preset,
@@ -188,6 +181,19 @@ impl RlArgs {
         c.validate()?;
         Ok(c)
     }
+}
+
+/// A run directory's resolved config file (written by the trainer).
+const RUN_CONFIG: &str = "config.json";
+
+/// Field `field` of the resolved config stored in run dir `dir`.
+fn stored_field<T: serde::de::DeserializeOwned>(dir: &Path, field: &str) -> Result<T> {
+    let path = dir.join(RUN_CONFIG);
+    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
+    serde_json::from_value(v[field].clone())
+        .with_context(|| format!("{}: field `{field}` is not valid", path.display()))
 }
 
 /// Arguments of `train residual`.
@@ -304,11 +310,7 @@ pub fn sweep(a: &SweepResidualArgs) -> Result<()> {
                 let resume = dir.join(wiresort_rl::train::STATE_JSON).exists();
                 run_one(Some(&a.base), &RlArgs { resume, ..a.rl.clone() }, cfg.clone(), &dir)?;
             }
-            let env: wiresort_env::EnvConfig = {
-                let text = std::fs::read_to_string(dir.join("config.json"))?;
-                let v: serde_json::Value = serde_json::from_str(&text)?;
-                serde_json::from_value(v["env"].clone())?
-            };
+            let env: wiresort_env::EnvConfig = stored_field(&dir, "env")?;
             let e = wiresort_rl::train::evaluate_run(&dir, &env, a.final_episodes, 1000, 2)?;
             rows.push(serde_json::json!({
                 "alpha": alpha, "offline_frac": frac, "run_dir": dir.display().to_string(),
