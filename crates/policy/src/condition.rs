@@ -25,6 +25,12 @@ impl Condition {
         }
     }
 
+    /// Columns of the phase/active one-hots at the end of an input of `input_dim` values
+    /// (empty for `obs`).
+    pub fn context_columns(self, input_dim: usize, sticks: usize) -> std::ops::Range<usize> {
+        input_dim - self.input_dim(0, sticks)..input_dim
+    }
+
     /// Name as on the command line.
     pub fn name(self) -> &'static str {
         match self {

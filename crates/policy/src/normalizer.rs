@@ -56,6 +56,14 @@ impl Normalizer {
         Self { kind, shift, scale }
     }
 
+    /// Leaves the columns `cols` as they are (shift 0, scale 1), e.g. 0/1 one-hots.
+    pub fn pass_through(&mut self, cols: std::ops::Range<usize>) {
+        for j in cols {
+            self.shift[j] = 0.0;
+            self.scale[j] = 1.0;
+        }
+    }
+
     /// Dimension.
     pub fn dim(&self) -> usize {
         self.shift.len()
@@ -104,5 +112,15 @@ mod tests {
         m.normalize(&mut lo);
         assert_eq!(lo[0], -1.0);
         assert_eq!(lo[2], -1.0);
+    }
+
+    #[test]
+    fn pass_through_columns_are_left_unchanged() {
+        let rows = array![[1.0f32, 0.0, 1.0], [3.0, 1.0, 0.0], [5.0, 0.0, 0.0]];
+        let mut n = Normalizer::fit(NormKind::Zscore, rows.view());
+        n.pass_through(1..3);
+        let mut x = [3.0f32, 1.0, 0.0];
+        n.normalize(&mut x);
+        assert_eq!(x, [0.0, 1.0, 0.0]);
     }
 }

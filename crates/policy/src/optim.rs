@@ -71,24 +71,34 @@ impl AdamW {
     }
 
     /// Applies one update from the gradients currently stored in the parameters.
+    ///
+    /// `p − lr·m̂/(√v̂ + ε)` is evaluated as `p + m / d` with `d = −(√v + ε·√bc₂)·bc₁/(lr·√bc₂)`
+    /// (the same value; bc₁, bc₂ the bias corrections), so one update is six passes over each
+    /// parameter with one temporary instead of nine with three: these passes are memory-bound,
+    /// and for the RL critic ensemble they were ~10 % of an update.
     pub fn step(&mut self, lr: f64) {
         self.step += 1;
         let c = self.cfg;
         let bc1 = 1.0 - c.beta1.powi(self.step as i32);
-        let bc2 = 1.0 - c.beta2.powi(self.step as i32);
+        let sqrt_bc2 = (1.0 - c.beta2.powi(self.step as i32)).sqrt();
         tch::no_grad(|| {
             for (_, p, m, v) in &mut self.slots {
                 let g = p.grad();
                 if !g.defined() {
                     continue;
                 }
-                let _ = p.g_mul_scalar_(1.0 - lr * c.weight_decay);
+                if c.weight_decay != 0.0 {
+                    let _ = p.g_mul_scalar_(1.0 - lr * c.weight_decay);
+                }
                 let _ = m.lerp_(&g, 1.0 - c.beta1);
-                let _ = v.lerp_(&(&g * &g), 1.0 - c.beta2);
-                let mut denom = v.sqrt();
-                let _ = denom.g_div_scalar_(bc2.sqrt());
-                let _ = denom.g_add_scalar_(c.eps);
-                let _ = p.addcdiv_(&(&*m * (-lr / bc1)), &denom);
+                let _ = v.lerp_(&g.square(), 1.0 - c.beta2);
+                if lr == 0.0 {
+                    continue;
+                }
+                let mut d = v.sqrt();
+                let _ = d.g_add_scalar_(c.eps * sqrt_bc2);
+                let _ = d.g_mul_scalar_(-bc1 / (lr * sqrt_bc2));
+                let _ = p.addcdiv_(m, &d);
             }
         });
     }

@@ -229,8 +229,8 @@ impl Agent {
             };
             let idx = Tensor::from_slice(&heads.iter().map(|&h| h as i64).collect::<Vec<_>>())
                 .to_device(self.device);
-            let q_next = self.critic_target.net.forward(&Tensor::cat(&[&b.next_obs, &next_action], 1));
-            let mut q_min = q_next.index_select(0, &idx).amin(0, false);
+            let x_next = Tensor::cat(&[&b.next_obs, &next_action], 1);
+            let mut q_min = self.critic_target.net.forward_members(&x_next, &idx).amin(0, false);
             if let Some(e) = entropy {
                 q_min -= e;
             }

@@ -187,6 +187,12 @@ pub struct TrainDpfmArgs {
     /// Truncate training chunks at phase boundaries (masked out of the loss).
     #[arg(long)]
     stop_at_boundary: bool,
+    /// obs+phase: feed the phase/active one-hots as 0/1 instead of z-scoring them.
+    #[arg(long)]
+    raw_context: bool,
+    /// obs+phase: probability of zeroing a training sample's one-hots (context dropout).
+    #[arg(long, default_value_t = 0.0)]
+    context_dropout: f64,
     /// Final EMA decay of the evaluated weights.
     #[arg(long, default_value_t = 0.999)]
     ema_decay: f64,
@@ -282,6 +288,8 @@ pub fn dpfm(args: &TrainDpfmArgs) -> Result<()> {
             chunk: args.config,
         },
         stop_at_boundary: args.stop_at_boundary,
+        raw_context: args.raw_context,
+        context_dropout: args.context_dropout,
         ema_decay: args.ema_decay,
         train: c.train_config(),
         ..d
