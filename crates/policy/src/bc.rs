@@ -2,7 +2,7 @@
 //! trained by the shared epoch loop ([`crate::fit`]) on the `/mask/train` demos and validated on
 //! `/mask/valid`.
 
-use std::ops::ControlFlow;
+use std::ops::{ControlFlow, Range};
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
@@ -11,7 +11,7 @@ use wiresort_dataset::DemoFile;
 use wiresort_env::Rng;
 
 use crate::checkpoint::{self, CheckpointMeta, ModelConfig};
-use crate::condition::Condition;
+use crate::condition::{Condition, ContextTraining};
 use crate::data::{Split, normalized_tensor};
 use crate::error::PolicyError;
 use crate::fit::{EpochMetrics, Objective, TrainConfig, TrainReport, fit};
@@ -26,6 +26,8 @@ pub struct BcConfig {
     pub condition: Condition,
     /// Network shape.
     pub mlp: MlpConfig,
+    /// Training on the `obs+phase` one-hots.
+    pub context: ContextTraining,
     /// Normalisation of the inputs (actions are always min/max-mapped onto the tanh range).
     pub norm: NormKind,
     /// Optimisation.
@@ -40,6 +42,8 @@ struct BcObjective {
     y: Tensor,
     xv: Tensor,
     yv: Tensor,
+    /// Context options and the input columns of the one-hots.
+    context: (ContextTraining, Range<usize>),
     meta: CheckpointMeta,
 }
 
@@ -52,8 +56,9 @@ impl Objective for BcObjective {
         self.x.size()[0] as usize
     }
 
-    fn loss(&mut self, idx: &Tensor, _noise: &mut Rng) -> Tensor {
-        let (x, y) = (self.x.index_select(0, idx), self.y.index_select(0, idx));
+    fn loss(&mut self, idx: &Tensor, noise: &mut Rng) -> Tensor {
+        let x = self.context.0.drop(&self.x.index_select(0, idx), &self.context.1, noise);
+        let y = self.y.index_select(0, idx);
         self.net.forward(&x).mse_loss(&y, tch::Reduction::Mean)
     }
 
@@ -83,10 +88,13 @@ pub fn train_bc(
     on_epoch: &mut dyn FnMut(&EpochMetrics) -> ControlFlow<()>,
 ) -> Result<TrainReport, PolicyError> {
     cfg.train.validate()?;
+    cfg.context.validate()?;
     let f = DemoFile::open(dataset)?;
     let (train, valid) = Split::train_valid(&f, cfg.condition)?;
     let (xt, yt) = (train.flat_inputs()?, train.flat_actions()?);
-    let input_norm = Normalizer::fit(cfg.norm, xt.view());
+    let context = cfg.condition.context_columns(xt.ncols(), f.meta().env_config.sticks);
+    let mut input_norm = Normalizer::fit(cfg.norm, xt.view());
+    cfg.context.adjust(&mut input_norm, context.clone());
     // The tanh head outputs (−1, 1): actions are always mapped onto that range (min/max);
     // `norm` selects the input normalisation.
     let action_norm = Normalizer::fit(NormKind::Minmax, yt.view());
@@ -104,6 +112,7 @@ pub fn train_bc(
         yv: normalized_tensor(&valid.flat_actions()?, &meta.action_norm, device),
         vs,
         net,
+        context: (cfg.context.clone(), context),
         meta,
     };
     let config = serde_json::to_value(cfg).map_err(|e| PolicyError::Invalid(e.to_string()))?;

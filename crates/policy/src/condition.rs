@@ -1,7 +1,14 @@
 //! What a policy is conditioned on.
 
+use std::ops::Range;
+
 use serde::{Deserialize, Serialize};
+use tch::Tensor;
+use wiresort_env::Rng;
 use wiresort_oracle::Phase;
+
+use crate::error::PolicyError;
+use crate::normalizer::Normalizer;
 
 /// Policy input.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -27,7 +34,7 @@ impl Condition {
 
     /// Columns of the phase/active one-hots at the end of an input of `input_dim` values
     /// (empty for `obs`).
-    pub fn context_columns(self, input_dim: usize, sticks: usize) -> std::ops::Range<usize> {
+    pub fn context_columns(self, input_dim: usize, sticks: usize) -> Range<usize> {
         input_dim - self.input_dim(0, sticks)..input_dim
     }
 
@@ -37,5 +44,80 @@ impl Condition {
             Condition::Obs => "obs",
             Condition::ObsPhase => "obs+phase",
         }
+    }
+}
+
+/// How a policy trains on the phase/active one-hots of `obs+phase` (no effect for `obs`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct ContextTraining {
+    /// Feed the one-hots as 0/1 instead of z-scoring them with the observation.
+    pub raw: bool,
+    /// Probability with which a training sample's one-hots are zeroed (no context), so the
+    /// network cannot lean on the labels alone (N = 2 DPFM obs+phase: 0 → 21 %, 0.5 → 82 %).
+    pub dropout: f64,
+}
+
+impl ContextTraining {
+    /// Errors unless the dropout lies in [0, 1).
+    pub fn validate(&self) -> Result<(), PolicyError> {
+        if !(0.0..1.0).contains(&self.dropout) {
+            return Err(PolicyError::Invalid(format!(
+                "context dropout must lie in [0, 1) (got {})",
+                self.dropout
+            )));
+        }
+        Ok(())
+    }
+
+    /// Applies `raw` to a normaliser fitted on inputs whose context is `cols`.
+    pub fn adjust(&self, norm: &mut Normalizer, cols: Range<usize>) {
+        if self.raw {
+            norm.pass_through(cols);
+        }
+    }
+
+    /// A training batch `x` (B, D') with the columns `cols` zeroed in each row with probability
+    /// `dropout` (drawn from `rng`; no draws when the dropout is 0).
+    pub fn drop(&self, x: &Tensor, cols: &Range<usize>, rng: &mut Rng) -> Tensor {
+        if self.dropout <= 0.0 || cols.is_empty() {
+            return x.shallow_clone();
+        }
+        let b = x.size()[0];
+        let keep: Vec<f32> = (0..b).map(|_| if rng.uniform() < self.dropout { 0.0 } else { 1.0 }).collect();
+        let keep = Tensor::from_slice(&keep).to_device(x.device()).to_kind(x.kind()).unsqueeze(1);
+        let (lo, n) = (cols.start as i64, cols.len() as i64);
+        let ctx = x.narrow(1, lo, n) * keep;
+        Tensor::cat(&[x.narrow(1, 0, lo), ctx, x.narrow(1, lo + n, x.size()[1] - lo - n)], 1)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tch::{Device, Kind};
+
+    #[test]
+    fn context_dropout_zeroes_whole_context_rows_and_nothing_else() {
+        let x = Tensor::ones([400, 6], (Kind::Float, Device::Cpu));
+        let half = ContextTraining { dropout: 0.5, ..Default::default() };
+        let y = half.drop(&x, &(3..5), &mut Rng::from_seed(0));
+        let (obs, ctx, tail) = (y.narrow(1, 0, 3), y.narrow(1, 3, 2), y.narrow(1, 5, 1));
+        assert_eq!(obs.min().double_value(&[]), 1.0);
+        assert_eq!(tail.min().double_value(&[]), 1.0);
+        // Per row, both context columns are kept or both dropped; about half the rows dropped.
+        let kept = ctx.sum_dim_intlist(1, false, Kind::Float);
+        let dropped = kept.eq(0.0).sum(Kind::Int64).int64_value(&[]);
+        assert_eq!(kept.eq(2.0).sum(Kind::Int64).int64_value(&[]) + dropped, 400);
+        assert!((150..250).contains(&dropped), "{dropped} of 400 rows dropped");
+        let same = ContextTraining::default().drop(&x, &(3..5), &mut Rng::from_seed(0));
+        assert_eq!((same - &x).abs().max().double_value(&[]), 0.0);
+        assert!(ContextTraining { dropout: 1.0, ..Default::default() }.validate().is_err());
+    }
+
+    #[test]
+    fn the_context_columns_are_the_last_ones() {
+        assert_eq!(Condition::ObsPhase.context_columns(80, 2), 70..80);
+        assert!(Condition::Obs.context_columns(70, 2).is_empty());
     }
 }

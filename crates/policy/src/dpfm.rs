@@ -3,7 +3,7 @@
 //! the weights for validation and the checkpoint, on the shared epoch loop ([`crate::fit`]).
 
 use std::collections::BTreeMap;
-use std::ops::ControlFlow;
+use std::ops::{ControlFlow, Range};
 use std::path::Path;
 
 use ndarray::{Array2, Array3, Axis, concatenate};
@@ -14,7 +14,7 @@ use wiresort_env::Rng;
 
 use crate::checkpoint::{self, CheckpointMeta, ModelConfig};
 use crate::chunks::{ChunkConfig, chunk_targets};
-use crate::condition::Condition;
+use crate::condition::{Condition, ContextTraining};
 use crate::data::{Split, normalized_tensor};
 use crate::error::PolicyError;
 use crate::fit::{EpochMetrics, Objective, TrainConfig, TrainReport, fit};
@@ -44,12 +44,8 @@ pub struct DpfmConfig {
     pub norm: NormKind,
     /// Truncate training chunks at the first phase change (the rest masked out of the loss).
     pub stop_at_boundary: bool,
-    /// `obs+phase`: feed the phase/active one-hots as 0/1 instead of z-scoring them with the
-    /// observation.
-    pub raw_context: bool,
-    /// `obs+phase`: probability with which a training sample's one-hots are zeroed (no context),
-    /// so the network cannot lean on the labels alone.
-    pub context_dropout: f64,
+    /// Training on the `obs+phase` one-hots.
+    pub context: ContextTraining,
     /// Final EMA decay (warm-up `(1 + n)/(10 + n)` until it is reached).
     pub ema_decay: f64,
     /// Validation samples (a fixed, evenly spaced subset of the validation split).
@@ -65,8 +61,7 @@ impl Default for DpfmConfig {
             model: DpfmModel { unet: UnetConfig::default(), chunk: ChunkConfig::N1 },
             norm: NormKind::Zscore,
             stop_at_boundary: false,
-            raw_context: false,
-            context_dropout: 0.0,
+            context: ContextTraining::default(),
             ema_decay: 0.999,
             valid_samples: 4096,
             train: TrainConfig { lr: 1e-4, weight_decay: 1e-6, epochs: 50, ..TrainConfig::default() },
@@ -109,8 +104,8 @@ struct DpfmObjective {
     ema_pairs: Vec<(Tensor, Tensor)>,
     ema_decay: f64,
     updates: u64,
-    /// Input columns of the one-hots and the probability of zeroing them per training sample.
-    context: (std::ops::Range<usize>, f64),
+    /// Context options and the input columns of the one-hots.
+    context: (ContextTraining, Range<usize>),
     /// Training inputs (N, D'), chunks (N, H, 7), masks (N, H).
     x: Tensor,
     y: Tensor,
@@ -133,7 +128,7 @@ impl Objective for DpfmObjective {
     fn loss(&mut self, idx: &Tensor, noise: &mut Rng) -> Tensor {
         let a1 = self.y.index_select(0, idx);
         let (a0, tau) = flow_noise(&a1, noise);
-        let x = drop_context(&self.x.index_select(0, idx), &self.context, noise);
+        let x = self.context.0.drop(&self.x.index_select(0, idx), &self.context.1, noise);
         flow_loss(&self.net, &a1, &self.m.index_select(0, idx), &x, &a0, &tau)
     }
 
@@ -198,19 +193,6 @@ fn flow_noise(a1: &Tensor, rng: &mut Rng) -> (Tensor, Tensor) {
     )
 }
 
-/// `x` (B, D') with the columns `cols` zeroed in each row with probability `p` (drawn from `rng`).
-fn drop_context(x: &Tensor, (cols, p): &(std::ops::Range<usize>, f64), rng: &mut Rng) -> Tensor {
-    if *p <= 0.0 || cols.is_empty() {
-        return x.shallow_clone();
-    }
-    let b = x.size()[0];
-    let keep: Vec<f32> = (0..b).map(|_| if rng.uniform() < *p { 0.0 } else { 1.0 }).collect();
-    let keep = Tensor::from_slice(&keep).to_device(x.device()).to_kind(x.kind()).unsqueeze(1);
-    let (lo, n) = (cols.start as i64, cols.len() as i64);
-    let ctx = x.narrow(1, lo, n) * keep;
-    Tensor::cat(&[x.narrow(1, 0, lo), ctx, x.narrow(1, lo + n, x.size()[1] - lo - n)], 1)
-}
-
 /// Evenly spaced rows `0, n/k, 2n/k, …` (at most `k`) of a tensor.
 fn subset(t: &Tensor, k: usize) -> Tensor {
     let n = t.size()[0] as usize;
@@ -232,13 +214,11 @@ pub fn train_dpfm(
 ) -> Result<TrainReport, PolicyError> {
     cfg.train.validate()?;
     cfg.model.unet.validate().map_err(PolicyError::Invalid)?;
-    if !(0.0..1.0).contains(&cfg.ema_decay)
-        || cfg.valid_samples == 0
-        || !(0.0..1.0).contains(&cfg.context_dropout)
-    {
+    cfg.context.validate()?;
+    if !(0.0..1.0).contains(&cfg.ema_decay) || cfg.valid_samples == 0 {
         return Err(PolicyError::Invalid(format!(
-            "ema_decay and context_dropout must lie in [0, 1) and valid_samples be at least 1 (got {}, {}, {})",
-            cfg.ema_decay, cfg.context_dropout, cfg.valid_samples
+            "ema_decay must lie in [0, 1) and valid_samples be at least 1 (got {}, {})",
+            cfg.ema_decay, cfg.valid_samples
         )));
     }
     let f = DemoFile::open(dataset)?;
@@ -248,9 +228,7 @@ pub fn train_dpfm(
     let (xv, yv, mv) = chunk_split(&valid, h, cfg.stop_at_boundary)?;
     let context = cfg.condition.context_columns(xt.ncols(), f.meta().env_config.sticks);
     let mut input_norm = Normalizer::fit(cfg.norm, xt.view());
-    if cfg.raw_context {
-        input_norm.pass_through(context.clone());
-    }
+    cfg.context.adjust(&mut input_norm, context.clone());
     let action_norm = Normalizer::fit(NormKind::Minmax, train.flat_actions()?.view());
     let build = || {
         let vs = nn::VarStore::new(device);
@@ -295,30 +273,9 @@ pub fn train_dpfm(
         ema_net,
         ema_decay: cfg.ema_decay,
         updates: 0,
-        context: (context, cfg.context_dropout),
+        context: (cfg.context.clone(), context),
         meta,
     };
     let config = serde_json::to_value(cfg).map_err(|e| PolicyError::Invalid(e.to_string()))?;
     fit(run_dir, &cfg.train, &config, &mut obj, resume, on_epoch)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn context_dropout_zeroes_whole_context_rows_and_nothing_else() {
-        let x = Tensor::ones([400, 6], (Kind::Float, Device::Cpu));
-        let y = drop_context(&x, &(3..5, 0.5), &mut Rng::from_seed(0));
-        let (obs, ctx, tail) = (y.narrow(1, 0, 3), y.narrow(1, 3, 2), y.narrow(1, 5, 1));
-        assert_eq!(obs.min().double_value(&[]), 1.0);
-        assert_eq!(tail.min().double_value(&[]), 1.0);
-        // Per row, both context columns are kept or both dropped; about half the rows dropped.
-        let kept = ctx.sum_dim_intlist(1, false, Kind::Float);
-        let dropped = kept.eq(0.0).sum(Kind::Int64).int64_value(&[]);
-        assert_eq!(kept.eq(2.0).sum(Kind::Int64).int64_value(&[]) + dropped, 400);
-        assert!((150..250).contains(&dropped), "{dropped} of 400 rows dropped");
-        let same = drop_context(&x, &(3..5, 0.0), &mut Rng::from_seed(0));
-        assert_eq!((same - &x).abs().max().double_value(&[]), 0.0);
-    }
 }

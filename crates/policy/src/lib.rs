@@ -26,7 +26,7 @@ pub mod unet;
 pub use bc::{BcConfig, train_bc};
 pub use checkpoint::CheckpointMeta;
 pub use chunks::ChunkConfig;
-pub use condition::Condition;
+pub use condition::{Condition, ContextTraining};
 pub use dpfm::{DpfmConfig, DpfmModel, train_dpfm};
 pub use dpfm_policy::{DpfmPolicy, NoiseMode};
 pub use error::PolicyError;

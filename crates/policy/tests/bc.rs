@@ -11,7 +11,8 @@ use common::{dataset, dir};
 use tch::{Device, Tensor, nn, nn::Module, nn::OptimizerConfig};
 use wiresort_env::ObsLayout;
 use wiresort_policy::{
-    BcConfig, Condition, Mlp, MlpConfig, MlpPolicy, Policy, PolicyError, TrainConfig, train_bc,
+    BcConfig, Condition, ContextTraining, Mlp, MlpConfig, MlpPolicy, Policy, PolicyError, TrainConfig,
+    train_bc,
 };
 
 fn quick(condition: Condition) -> BcConfig {
@@ -117,5 +118,34 @@ fn an_interrupted_run_resumes_to_the_same_weights() {
             "{f} differs"
         );
     }
+    std::fs::remove_dir_all(d).ok();
+}
+
+#[test]
+fn context_options_reach_the_checkpoint_and_change_training() {
+    let d = dir("context");
+    let data = dataset(&d, 1, 3);
+    let plain = d.join("plain");
+    train(&data, &plain, &quick(Condition::ObsPhase)).unwrap();
+    let mut cfg = quick(Condition::ObsPhase);
+    cfg.context = ContextTraining { raw: true, dropout: 0.5 };
+    let opt = d.join("options");
+    train(&data, &opt, &cfg).unwrap();
+    // Raw one-hots: the last 8 + 1 input columns keep shift 0 and scale 1 in the stored normaliser.
+    let meta = wiresort_policy::checkpoint::load_meta(&opt).unwrap();
+    let n = meta.input_norm.dim();
+    assert_eq!(n, 60 + 9);
+    assert!(meta.input_norm.shift[60..].iter().all(|&s| s == 0.0));
+    assert!(meta.input_norm.scale[60..].iter().all(|&s| s == 1.0));
+    let plain_meta = wiresort_policy::checkpoint::load_meta(&plain).unwrap();
+    assert!(plain_meta.input_norm.shift[60..].iter().any(|&s| s != 0.0));
+    // Dropout draws change the training, so the weights differ.
+    assert_ne!(
+        std::fs::read(plain.join("model.safetensors")).unwrap(),
+        std::fs::read(opt.join("model.safetensors")).unwrap()
+    );
+    cfg.context.dropout = 1.0;
+    let e = train(&data, &d.join("bad"), &cfg).unwrap_err().to_string();
+    assert!(e.contains("context dropout"), "{e}");
     std::fs::remove_dir_all(d).ok();
 }

@@ -9,8 +9,8 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use wiresort_eval::{Actor, EvalError, evaluate};
 use wiresort_policy::{
-    BcConfig, ChunkConfig, Condition, DpfmConfig, DpfmModel, DpfmPolicy, EpochMetrics, NoiseMode, NormKind,
-    TrainConfig, TrainReport, UnetConfig, train_bc, train_dpfm,
+    BcConfig, ChunkConfig, Condition, ContextTraining, DpfmConfig, DpfmModel, DpfmPolicy, EpochMetrics,
+    NoiseMode, NormKind, TrainConfig, TrainReport, UnetConfig, train_bc, train_dpfm,
 };
 
 use super::oracle::{Order, episode_bar};
@@ -68,6 +68,14 @@ pub struct CommonTrainArgs {
     /// Use min/max normalisation of the inputs instead of z-score.
     #[arg(long)]
     pub minmax: bool,
+    /// obs+phase: feed the phase/active one-hots as 0/1 instead of normalising them with the
+    /// observation (measured worse for DPFM at N = 2: 11 % vs 21 %).
+    #[arg(long)]
+    pub raw_context: bool,
+    /// obs+phase: probability of zeroing a training sample's one-hots, so the network also
+    /// learns to act from the observation alone (DPFM N = 2: 0 → 21 %, 0.5 → 82 %).
+    #[arg(long, default_value_t = 0.0)]
+    pub context_dropout: f64,
     /// Passes over the training split.
     #[arg(long, default_value_t = 100)]
     pub epochs: usize,
@@ -107,6 +115,11 @@ impl CommonTrainArgs {
     /// The input normalisation.
     pub fn norm(&self) -> NormKind {
         if self.minmax { NormKind::Minmax } else { NormKind::Zscore }
+    }
+
+    /// The context options of obs+phase.
+    pub fn context(&self) -> ContextTraining {
+        ContextTraining { raw: self.raw_context, dropout: self.context_dropout }
     }
 
     /// The optimisation settings.
@@ -187,12 +200,6 @@ pub struct TrainDpfmArgs {
     /// Truncate training chunks at phase boundaries (masked out of the loss).
     #[arg(long)]
     stop_at_boundary: bool,
-    /// obs+phase: feed the phase/active one-hots as 0/1 instead of z-scoring them.
-    #[arg(long)]
-    raw_context: bool,
-    /// obs+phase: probability of zeroing a training sample's one-hots (context dropout).
-    #[arg(long, default_value_t = 0.0)]
-    context_dropout: f64,
     /// Final EMA decay of the evaluated weights.
     #[arg(long, default_value_t = 0.999)]
     ema_decay: f64,
@@ -260,8 +267,13 @@ impl From<Noise> for NoiseMode {
 /// Trains MLP-BC.
 pub fn bc(args: &TrainBcArgs) -> Result<()> {
     let c = &args.common;
-    let cfg =
-        BcConfig { condition: c.condition(), norm: c.norm(), train: c.train_config(), ..BcConfig::default() };
+    let cfg = BcConfig {
+        condition: c.condition(),
+        norm: c.norm(),
+        context: c.context(),
+        train: c.train_config(),
+        ..BcConfig::default()
+    };
     c.run(|device, on_epoch| train_bc(&c.dataset, &c.out, &cfg, device, c.resume, on_epoch))
 }
 
@@ -288,8 +300,7 @@ pub fn dpfm(args: &TrainDpfmArgs) -> Result<()> {
             chunk: args.config,
         },
         stop_at_boundary: args.stop_at_boundary,
-        raw_context: args.raw_context,
-        context_dropout: args.context_dropout,
+        context: c.context(),
         ema_decay: args.ema_decay,
         train: c.train_config(),
         ..d
