@@ -73,9 +73,10 @@ pub struct CommonTrainArgs {
     #[arg(long)]
     pub raw_context: bool,
     /// obs+phase: probability of zeroing a training sample's one-hots, so the network also
-    /// learns to act from the observation alone (DPFM N = 2: 0 → 21 %, 0.5 → 82 %).
-    #[arg(long, default_value_t = 0.0)]
-    pub context_dropout: f64,
+    /// learns to act from the observation alone [default: 0.75 for dpfm (N = 2: 0 → 21 %,
+    /// 0.5 → 82 %, 0.75 → 94 %), 0 for bc]
+    #[arg(long)]
+    pub context_dropout: Option<f64>,
     /// Passes over the training split.
     #[arg(long, default_value_t = 100)]
     pub epochs: usize,
@@ -117,9 +118,12 @@ impl CommonTrainArgs {
         if self.minmax { NormKind::Minmax } else { NormKind::Zscore }
     }
 
-    /// The context options of obs+phase.
-    pub fn context(&self) -> ContextTraining {
-        ContextTraining { raw: self.raw_context, dropout: self.context_dropout }
+    /// The context options of obs+phase over the trainer's `defaults`.
+    pub fn context(&self, defaults: ContextTraining) -> ContextTraining {
+        ContextTraining {
+            raw: self.raw_context || defaults.raw,
+            dropout: self.context_dropout.unwrap_or(defaults.dropout),
+        }
     }
 
     /// The optimisation settings.
@@ -270,7 +274,7 @@ pub fn bc(args: &TrainBcArgs) -> Result<()> {
     let cfg = BcConfig {
         condition: c.condition(),
         norm: c.norm(),
-        context: c.context(),
+        context: c.context(BcConfig::default().context),
         train: c.train_config(),
         ..BcConfig::default()
     };
@@ -300,7 +304,7 @@ pub fn dpfm(args: &TrainDpfmArgs) -> Result<()> {
             chunk: args.config,
         },
         stop_at_boundary: args.stop_at_boundary,
-        context: c.context(),
+        context: c.context(d.context.clone()),
         ema_decay: args.ema_decay,
         train: c.train_config(),
         ..d
