@@ -74,7 +74,7 @@ pub struct CommonTrainArgs {
     pub raw_context: bool,
     /// obs+phase: probability of zeroing a training sample's one-hots, so the network also
     /// learns to act from the observation alone [default: 0.75 for dpfm (N = 2: 0 → 21 %,
-    /// 0.5 → 82 %, 0.75 → 94 %), 0 for bc]
+    /// 0.5 → 82 %, 0.75 → 94 %), 0 for bc (N = 2: 0.75 takes MLP-BC from 89 % to 11 %)]
     #[arg(long)]
     pub context_dropout: Option<f64>,
     /// Passes over the training split.
