@@ -2,7 +2,7 @@
 //! trained by the shared epoch loop ([`crate::fit`]) on the `/mask/train` demos and validated on
 //! `/mask/valid`.
 
-use std::ops::{ControlFlow, Range};
+use std::ops::ControlFlow;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
@@ -11,7 +11,7 @@ use wiresort_dataset::DemoFile;
 use wiresort_env::Rng;
 
 use crate::checkpoint::{self, CheckpointMeta, ModelConfig};
-use crate::condition::{Condition, ContextTraining};
+use crate::condition::{Condition, ContextDropout, ContextTraining};
 use crate::data::{Split, normalized_tensor};
 use crate::error::PolicyError;
 use crate::fit::{EpochMetrics, Objective, TrainConfig, TrainReport, fit};
@@ -42,8 +42,8 @@ struct BcObjective {
     y: Tensor,
     xv: Tensor,
     yv: Tensor,
-    /// Context options and the input columns of the one-hots.
-    context: (ContextTraining, Range<usize>),
+    /// Dropout of the `obs+phase` one-hots.
+    context: ContextDropout,
     meta: CheckpointMeta,
 }
 
@@ -57,7 +57,7 @@ impl Objective for BcObjective {
     }
 
     fn loss(&mut self, idx: &Tensor, noise: &mut Rng) -> Tensor {
-        let x = self.context.0.drop(&self.x.index_select(0, idx), &self.context.1, noise);
+        let x = self.context.apply(&self.x.index_select(0, idx), noise);
         let y = self.y.index_select(0, idx);
         self.net.forward(&x).mse_loss(&y, tch::Reduction::Mean)
     }
@@ -88,13 +88,11 @@ pub fn train_bc(
     on_epoch: &mut dyn FnMut(&EpochMetrics) -> ControlFlow<()>,
 ) -> Result<TrainReport, PolicyError> {
     cfg.train.validate()?;
-    cfg.context.validate()?;
     let f = DemoFile::open(dataset)?;
     let (train, valid) = Split::train_valid(&f, cfg.condition)?;
     let (xt, yt) = (train.flat_inputs()?, train.flat_actions()?);
-    let context = cfg.condition.context_columns(xt.ncols(), f.meta().env_config.sticks);
-    let mut input_norm = Normalizer::fit(cfg.norm, xt.view());
-    cfg.context.adjust(&mut input_norm, context.clone());
+    let (input_norm, context) =
+        cfg.context.fit(cfg.condition, xt.view(), cfg.norm, f.meta().env_config.sticks)?;
     // The tanh head outputs (−1, 1): actions are always mapped onto that range (min/max);
     // `norm` selects the input normalisation.
     let action_norm = Normalizer::fit(NormKind::Minmax, yt.view());
@@ -112,7 +110,7 @@ pub fn train_bc(
         yv: normalized_tensor(&valid.flat_actions()?, &meta.action_norm, device),
         vs,
         net,
-        context: (cfg.context.clone(), context),
+        context,
         meta,
     };
     let config = serde_json::to_value(cfg).map_err(|e| PolicyError::Invalid(e.to_string()))?;

@@ -2,13 +2,14 @@
 
 use std::ops::Range;
 
+use ndarray::ArrayView2;
 use serde::{Deserialize, Serialize};
 use tch::Tensor;
 use wiresort_env::Rng;
 use wiresort_oracle::Phase;
 
 use crate::error::PolicyError;
-use crate::normalizer::Normalizer;
+use crate::normalizer::{NormKind, Normalizer};
 
 /// Policy input.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -54,7 +55,8 @@ pub struct ContextTraining {
     /// Feed the one-hots as 0/1 instead of z-scoring them with the observation.
     pub raw: bool,
     /// Probability with which a training sample's one-hots are zeroed (no context), so the
-    /// network cannot lean on the labels alone (N = 2 DPFM obs+phase: 0 → 21 %, 0.5 → 82 %).
+    /// network cannot lean on the labels alone (N = 2 DPFM obs+phase: 0 → 21 %, 0.5 → 82 %,
+    /// 0.75 → 94 %; MLP-BC: 0 → 89 %, 0.75 → 11 %).
     pub dropout: f64,
 }
 
@@ -70,21 +72,42 @@ impl ContextTraining {
         Ok(())
     }
 
-    /// Applies `raw` to a normaliser fitted on inputs whose context is `cols`.
-    pub fn adjust(&self, norm: &mut Normalizer, cols: Range<usize>) {
+    /// The input normaliser (`kind`, with `raw` applied) fitted on training inputs `rows`
+    /// (N, D') of `condition` with `sticks` sticks, and the dropout bound to the one-hot columns.
+    pub(crate) fn fit(
+        &self,
+        condition: Condition,
+        rows: ArrayView2<f32>,
+        kind: NormKind,
+        sticks: usize,
+    ) -> Result<(Normalizer, ContextDropout), PolicyError> {
+        self.validate()?;
+        let cols = condition.context_columns(rows.ncols(), sticks);
+        let mut norm = Normalizer::fit(kind, rows);
         if self.raw {
-            norm.pass_through(cols);
+            norm.pass_through(cols.clone());
         }
+        Ok((norm, ContextDropout { p: self.dropout, cols }))
     }
+}
 
-    /// A training batch `x` (B, D') with the columns `cols` zeroed in each row with probability
-    /// `dropout` (drawn from `rng`; no draws when the dropout is 0).
-    pub fn drop(&self, x: &Tensor, cols: &Range<usize>, rng: &mut Rng) -> Tensor {
-        if self.dropout <= 0.0 || cols.is_empty() {
+/// Context dropout bound to the input columns of the one-hots (see [`ContextTraining::fit`]).
+#[derive(Debug, Clone)]
+pub(crate) struct ContextDropout {
+    p: f64,
+    cols: Range<usize>,
+}
+
+impl ContextDropout {
+    /// A training batch `x` (B, D') with the one-hot columns zeroed in each row with probability
+    /// `p` (drawn from `rng`; no draws when `p` is 0 or there is no context).
+    pub(crate) fn apply(&self, x: &Tensor, rng: &mut Rng) -> Tensor {
+        let (p, cols) = (self.p, &self.cols);
+        if p <= 0.0 || cols.is_empty() {
             return x.shallow_clone();
         }
         let b = x.size()[0];
-        let keep: Vec<f32> = (0..b).map(|_| if rng.uniform() < self.dropout { 0.0 } else { 1.0 }).collect();
+        let keep: Vec<f32> = (0..b).map(|_| if rng.uniform() < p { 0.0 } else { 1.0 }).collect();
         let keep = Tensor::from_slice(&keep).to_device(x.device()).to_kind(x.kind()).unsqueeze(1);
         let (lo, n) = (cols.start as i64, cols.len() as i64);
         let ctx = x.narrow(1, lo, n) * keep;
@@ -100,8 +123,8 @@ mod tests {
     #[test]
     fn context_dropout_zeroes_whole_context_rows_and_nothing_else() {
         let x = Tensor::ones([400, 6], (Kind::Float, Device::Cpu));
-        let half = ContextTraining { dropout: 0.5, ..Default::default() };
-        let y = half.drop(&x, &(3..5), &mut Rng::from_seed(0));
+        let half = ContextDropout { p: 0.5, cols: 3..5 };
+        let y = half.apply(&x, &mut Rng::from_seed(0));
         let (obs, ctx, tail) = (y.narrow(1, 0, 3), y.narrow(1, 3, 2), y.narrow(1, 5, 1));
         assert_eq!(obs.min().double_value(&[]), 1.0);
         assert_eq!(tail.min().double_value(&[]), 1.0);
@@ -110,7 +133,7 @@ mod tests {
         let dropped = kept.eq(0.0).sum(Kind::Int64).int64_value(&[]);
         assert_eq!(kept.eq(2.0).sum(Kind::Int64).int64_value(&[]) + dropped, 400);
         assert!((150..250).contains(&dropped), "{dropped} of 400 rows dropped");
-        let same = ContextTraining::default().drop(&x, &(3..5), &mut Rng::from_seed(0));
+        let same = ContextDropout { p: 0.0, cols: 3..5 }.apply(&x, &mut Rng::from_seed(0));
         assert_eq!((same - &x).abs().max().double_value(&[]), 0.0);
         assert!(ContextTraining { dropout: 1.0, ..Default::default() }.validate().is_err());
     }

@@ -3,7 +3,7 @@
 //! the weights for validation and the checkpoint, on the shared epoch loop ([`crate::fit`]).
 
 use std::collections::BTreeMap;
-use std::ops::{ControlFlow, Range};
+use std::ops::ControlFlow;
 use std::path::Path;
 
 use ndarray::{Array2, Array3, Axis, concatenate};
@@ -14,7 +14,7 @@ use wiresort_env::Rng;
 
 use crate::checkpoint::{self, CheckpointMeta, ModelConfig};
 use crate::chunks::{ChunkConfig, chunk_targets};
-use crate::condition::{Condition, ContextTraining};
+use crate::condition::{Condition, ContextDropout, ContextTraining};
 use crate::data::{Split, normalized_tensor};
 use crate::error::PolicyError;
 use crate::fit::{EpochMetrics, Objective, TrainConfig, TrainReport, fit};
@@ -105,8 +105,8 @@ struct DpfmObjective {
     ema_pairs: Vec<(Tensor, Tensor)>,
     ema_decay: f64,
     updates: u64,
-    /// Context options and the input columns of the one-hots.
-    context: (ContextTraining, Range<usize>),
+    /// Dropout of the `obs+phase` one-hots.
+    context: ContextDropout,
     /// Training inputs (N, D'), chunks (N, H, 7), masks (N, H).
     x: Tensor,
     y: Tensor,
@@ -129,7 +129,7 @@ impl Objective for DpfmObjective {
     fn loss(&mut self, idx: &Tensor, noise: &mut Rng) -> Tensor {
         let a1 = self.y.index_select(0, idx);
         let (a0, tau) = flow_noise(&a1, noise);
-        let x = self.context.0.drop(&self.x.index_select(0, idx), &self.context.1, noise);
+        let x = self.context.apply(&self.x.index_select(0, idx), noise);
         flow_loss(&self.net, &a1, &self.m.index_select(0, idx), &x, &a0, &tau)
     }
 
@@ -215,7 +215,6 @@ pub fn train_dpfm(
 ) -> Result<TrainReport, PolicyError> {
     cfg.train.validate()?;
     cfg.model.unet.validate().map_err(PolicyError::Invalid)?;
-    cfg.context.validate()?;
     if !(0.0..1.0).contains(&cfg.ema_decay) || cfg.valid_samples == 0 {
         return Err(PolicyError::Invalid(format!(
             "ema_decay must lie in [0, 1) and valid_samples be at least 1 (got {}, {})",
@@ -227,9 +226,8 @@ pub fn train_dpfm(
     let h = cfg.model.chunk.horizon;
     let (xt, yt, mt) = chunk_split(&train, h, cfg.stop_at_boundary)?;
     let (xv, yv, mv) = chunk_split(&valid, h, cfg.stop_at_boundary)?;
-    let context = cfg.condition.context_columns(xt.ncols(), f.meta().env_config.sticks);
-    let mut input_norm = Normalizer::fit(cfg.norm, xt.view());
-    cfg.context.adjust(&mut input_norm, context.clone());
+    let (input_norm, context) =
+        cfg.context.fit(cfg.condition, xt.view(), cfg.norm, f.meta().env_config.sticks)?;
     let action_norm = Normalizer::fit(NormKind::Minmax, train.flat_actions()?.view());
     let build = || {
         let vs = nn::VarStore::new(device);
@@ -274,7 +272,7 @@ pub fn train_dpfm(
         ema_net,
         ema_decay: cfg.ema_decay,
         updates: 0,
-        context: (cfg.context.clone(), context),
+        context,
         meta,
     };
     let config = serde_json::to_value(cfg).map_err(|e| PolicyError::Invalid(e.to_string()))?;

@@ -2,9 +2,9 @@
 //!
 //! FLOPs are counted analytically: a dense layer of a member on B rows costs 2·B·in·out forward
 //! and twice that backward. A critic update is critic forward and backward (3F_c), the forward of
-//! the `target_subset` of E target critics (F_c·subset/E) and target actor forward (F_a). An actor update is actor forward and backward
-//! (3F_a), critic forward and backward to its input only (2F_c: the critic is frozen, so no
-//! weight gradients) and one more critic forward for the advantage on
+//! the `target_subset` of E target critics (F_c·subset/E) and target actor forward (F_a). An
+//! actor update is actor forward and backward (3F_a), critic forward and backward to its input
+//! only (2F_c: the critic is frozen, so no weight gradients) and one more critic forward for the advantage on
 //! [`ADVANTAGE_ROWS`](crate::agent::ADVANTAGE_ROWS) of the B rows.
 
 use std::time::Instant;

@@ -156,8 +156,7 @@ mod tests {
         tch::manual_seed(2);
         let vs = nn::VarStore::new(Device::Cpu);
         for precision in [Precision::F32, Precision::Bf16] {
-            let net =
-                EnsembleMlp { precision, ..EnsembleMlp::new(&vs.root(), 4, 5, &[8, 8], 1, None, precision) };
+            let net = EnsembleMlp::new(&vs.root(), 4, 5, &[8, 8], 1, None, precision);
             let x = Tensor::randn([6, 5], (Kind::Float, Device::Cpu));
             let idx = Tensor::from_slice(&[3i64, 1]);
             let sub = net.forward_members(&x, &idx);
