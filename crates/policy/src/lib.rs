@@ -20,6 +20,7 @@ pub mod flow;
 pub mod mlp;
 pub mod normalizer;
 pub mod optim;
+pub mod parallel;
 pub mod policy;
 pub mod unet;
 

@@ -16,7 +16,7 @@ use wiresort_policy::{AdamW, AdamWConfig};
 
 use crate::config::{Algo, RlConfig};
 use crate::error::RlError;
-use crate::nets::{EnsembleMlp, polyak};
+use crate::nets::{EnsembleMlp, Need, polyak};
 use crate::replay::Batch;
 
 /// SAC's log-std range.
@@ -202,9 +202,9 @@ impl Agent {
         })
     }
 
-    /// Q of every head (E, B, 1) at obs (B, D), action (B, 7).
+    /// Q of every head (E, B, 1) at obs (B, D), action (B, 7) (no gradient).
     pub fn q(&self, obs: &Tensor, action: &Tensor) -> Tensor {
-        self.critic.net.forward(&Tensor::cat(&[obs, action], 1))
+        self.critic.net.infer(&Tensor::cat(&[obs, action], 1))
     }
 
     /// One critic update on `b`; the Bellman target takes the minimum over `target_subset`
@@ -230,16 +230,19 @@ impl Agent {
             let idx = Tensor::from_slice(&heads.iter().map(|&h| h as i64).collect::<Vec<_>>())
                 .to_device(self.device);
             let x_next = Tensor::cat(&[&b.next_obs, &next_action], 1);
-            let mut q_min = self.critic_target.net.forward_members(&x_next, &idx).amin(0, false);
+            let mut q_min = self.critic_target.net.infer_members(&x_next, &idx).amin(0, false);
             if let Some(e) = entropy {
                 q_min -= e;
             }
             &b.reward + &b.discount * q_min
         });
-        let q = self.q(&b.obs, &b.action);
+        // Forward and backward by hand (`EnsembleMlp::backward`, the same gradients as autograd):
+        // loss = Σ_heads mean_B (Q − y)², so ∂loss/∂Q = 2(Q − y)/B.
+        let (q, tape) = self.critic.net.forward_tape(&Tensor::cat(&[&b.obs, &b.action], 1));
         let err = &q - y.unsqueeze(0);
         let loss = err.square().mean_dim(&[1i64, 2][..], false, Kind::Float).sum(Kind::Float);
-        self.critic_opt.backward_step(&loss, self.cfg.critic_lr);
+        let grads = self.critic.net.backward(&tape, &(&err * (2.0 / rows as f64)), Need::Weights);
+        self.critic_opt.step_with(self.cfg.critic_lr, &grads.params);
         polyak(&self.critic_target.vs, &self.critic.vs, self.cfg.tau);
         CriticStats {
             loss: loss.double_value(&[]),
@@ -262,21 +265,34 @@ impl Agent {
             }
         };
         let action = self.combine(&b.base, &residual);
-        // The critic's weights get no gradient from the actor loss: freezing them skips their
-        // weight-gradient matmuls in the backward pass.
-        self.critic.vs.freeze();
-        let q = self.q(&b.obs, &action);
-        let temp = self.temperature();
-        let loss = match &logp {
-            None if self.cfg.residual_penalty > 0.0 => {
-                let scale = q.abs().mean(Kind::Float).detach() * self.cfg.residual_penalty;
-                -q.mean(Kind::Float) + scale * residual.square().mean(Kind::Float)
-            }
-            None => -q.mean(Kind::Float),
-            Some(l) => (l * temp - q.amin(0, false)).mean(Kind::Float),
+        // Q and ∂Q/∂action through the frozen critic by hand (no weight gradients), then the
+        // actor's gradient by autograd from the surrogate Σ action·∂L/∂action (its value is not
+        // the loss; `loss` below is).
+        let (q, tape) = self.critic.net.forward_tape(&Tensor::cat(&[&b.obs, &action.detach()], 1));
+        let (e, bn) = (q.size()[0], rows as f64);
+        let dq = match self.cfg.algo {
+            // −mean over heads and rows.
+            Algo::ResidualTd3 => q.full_like(-1.0 / (e as f64 * bn)),
+            // −mean over rows of the minimum head.
+            Algo::Sac => q.zeros_like().scatter_value(0, &q.argmin(0, true), -1.0 / bn),
         };
-        self.actor_opt.backward_step(&loss, self.cfg.actor_lr);
-        self.critic.vs.unfreeze();
+        let need = Need::Input { start: self.obs_dim as i64, len: 7 };
+        let d_action = self.critic.net.backward(&tape, &dq, need).input.expect("input gradient");
+        let through_q = (&action * d_action).sum(Kind::Float);
+        let temp = self.temperature();
+        let (loss, surrogate) = match &logp {
+            None if self.cfg.residual_penalty > 0.0 => {
+                let scale = q.abs().mean(Kind::Float) * self.cfg.residual_penalty;
+                let penalty = scale * residual.square().mean(Kind::Float);
+                (-q.mean(Kind::Float) + penalty.detach(), through_q + penalty)
+            }
+            None => (-q.mean(Kind::Float), through_q),
+            Some(l) => {
+                let entropy = (l * temp).mean(Kind::Float);
+                ((entropy.detach() - q.amin(0, false).mean(Kind::Float)), through_q + entropy)
+            }
+        };
+        self.actor_opt.backward_step(&surrogate, self.cfg.actor_lr);
         if let (Some(l), Some((_, log_temp, o))) = (&logp, self.log_temp.as_mut()) {
             let target_entropy = -7.0;
             let t_loss = -(&*log_temp * (l.detach() + target_entropy)).mean(Kind::Float);

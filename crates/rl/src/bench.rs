@@ -118,9 +118,20 @@ pub fn bench_updates(cfg: &RlConfig, obs_dim: usize, steps: usize) -> UpdateBenc
     UpdateBench { critic_ms, actor_ms, step_ms, step_gflop, gflops: step_gflop / (step_ms / 1e3) }
 }
 
-/// ms per forward + backward of a critic ensemble of `members` as one batched network and as
-/// `members` separate one-member networks.
-pub fn bench_ensemble_layout(cfg: &RlConfig, obs_dim: usize, steps: usize) -> (f64, f64) {
+/// ms per forward + backward of a critic ensemble.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct LayoutBench {
+    /// One batched network, libtorch's autograd.
+    pub batched: f64,
+    /// `members` separate one-member networks, libtorch's autograd.
+    pub separate: f64,
+    /// One batched network, the fused forward and hand-written backward (`EnsembleMlp::backward`).
+    pub manual: f64,
+}
+
+/// ms per forward + backward (weight gradients) of a critic ensemble of `members` as one batched
+/// network (autograd and hand-written) and as `members` separate one-member networks.
+pub fn bench_ensemble_layout(cfg: &RlConfig, obs_dim: usize, steps: usize) -> LayoutBench {
     let vs = tch::nn::VarStore::new(Device::Cpu);
     let input = obs_dim + 7;
     let x = Tensor::randn([cfg.batch_size as i64, input as i64], (Kind::Float, Device::Cpu));
@@ -138,7 +149,11 @@ pub fn bench_ensemble_layout(cfg: &RlConfig, obs_dim: usize, steps: usize) -> (f
             .fold(Tensor::from(0f32), |s, v| s + v)
             .backward()
     });
-    (a, b)
+    let m = median_ms(steps, &mut || {
+        let (y, tape) = batched.forward_tape(&x);
+        let _ = batched.backward(&tape, &y.ones_like(), crate::nets::Need::Weights);
+    });
+    LayoutBench { batched: a, separate: b, manual: m }
 }
 
 /// The configs `wiresort bench rl` compares: the study's and the CPU preset, each in f32 and bf16.

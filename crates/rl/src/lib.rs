@@ -1,7 +1,8 @@
 //! Online reinforcement learning for wiresort: residual TD3 on a frozen behaviour-cloning policy
 //! (the study's section 5.1) and a demo-seeded SAC baseline, sharing one training loop.
 //!
-//! Read in data-flow order: [`config`] (hyper-parameters, presets), [`nets`] (batched ensembles),
+//! Read in data-flow order: [`config`] (hyper-parameters, presets), [`nets`] (batched ensembles, with [`fused`]
+//! LayerNorm + ReLU and a hand-written backward),
 //! [`nstep`] (n-step transitions with terminal vs truncation), [`replay`] (buffers, mixed
 //! batches), [`offline`] (demos as transitions), [`agent`] (the updates), [`policy`] (the learned
 //! policy behind the common `Policy` trait), [`train`] (the loop, metrics, resumable state).
@@ -10,6 +11,7 @@ pub mod agent;
 pub mod bench;
 pub mod config;
 pub mod error;
+pub mod fused;
 pub mod nets;
 pub mod nstep;
 pub mod offline;

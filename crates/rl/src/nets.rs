@@ -9,6 +9,7 @@
 use tch::{Kind, Tensor, nn};
 
 use crate::config::Precision;
+use crate::fused::{self, RowStats};
 
 /// One batched linear layer: weight (E, in, out), bias (E, 1, out).
 #[derive(Debug)]
@@ -17,6 +18,8 @@ struct Layer {
     b: Tensor,
     /// LayerNorm gain and bias (E, 1, out); `None` for the head.
     ln: Option<(Tensor, Tensor)>,
+    /// The var-store names of w, b, and the LayerNorm gain and bias.
+    names: [String; 4],
 }
 
 /// An ensemble of MLPs (see the module docs).
@@ -25,6 +28,39 @@ pub struct EnsembleMlp {
     layers: Vec<Layer>,
     members: i64,
     precision: Precision,
+}
+
+/// What [`EnsembleMlp::forward_tape`] keeps for [`EnsembleMlp::backward`], per layer.
+#[derive(Debug)]
+pub struct Tape {
+    steps: Vec<Step>,
+}
+
+#[derive(Debug)]
+struct Step {
+    /// The layer's input (E, B, in), or the shared (B, in) for the first.
+    input: Tensor,
+    /// Hidden layers: the pre-LayerNorm z, the output and the row statistics.
+    hidden: Option<(Tensor, Tensor, RowStats)>,
+}
+
+/// Which gradients [`EnsembleMlp::backward`] computes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Need {
+    /// Every parameter's (for the network's own update).
+    Weights,
+    /// Only the input's, columns `start..start + len` of the shared (B, in) input, summed over
+    /// members (e.g. ∂Q/∂action for an actor update through a frozen critic).
+    Input { start: i64, len: i64 },
+}
+
+/// Gradients from [`EnsembleMlp::backward`].
+#[derive(Debug)]
+pub struct Grads {
+    /// (var-store name, gradient) of every parameter, for [`Need::Weights`].
+    pub params: Vec<(String, Tensor)>,
+    /// (B, len), for [`Need::Input`].
+    pub input: Option<Tensor>,
 }
 
 impl EnsembleMlp {
@@ -59,7 +95,8 @@ impl EnsembleMlp {
                 let b =
                     if bb > 0.0 { p.uniform("b", &[e, 1, fo], -bb, bb) } else { p.zeros("b", &[e, 1, fo]) };
                 let ln = (!last).then(|| (p.ones("ln_g", &[e, 1, fo]), p.zeros("ln_b", &[e, 1, fo])));
-                Layer { w, b, ln }
+                let names = ["w", "b", "ln_g", "ln_b"].map(|k| p.path(k));
+                Layer { w, b, ln, names }
             })
             .collect();
         Self { layers, members: e, precision }
@@ -70,42 +107,126 @@ impl EnsembleMlp {
         self.members as usize
     }
 
-    /// x (E, B, in) or (B, in) → (E, B, out).
+    /// x (E, B, in) or (B, in) → (E, B, out), differentiable by libtorch's autograd.
     pub fn forward(&self, x: &Tensor) -> Tensor {
-        self.forward_layers(x, self.members, |t| t.shallow_clone())
+        self.run(x, self.members, &|t| t.shallow_clone(), fused::Path::Ops, false).0
     }
 
-    /// The members `idx` (K distinct indices) only: x (K, B, in) or (B, in) → (K, B, out), the
-    /// same values as rows `idx` of [`EnsembleMlp::forward`] at K/E of its cost (e.g. the 2
-    /// target heads of a Bellman target out of 4).
-    pub fn forward_members(&self, x: &Tensor, idx: &Tensor) -> Tensor {
-        self.forward_layers(x, idx.size()[0], |t| t.index_select(0, idx))
+    /// The same values as [`EnsembleMlp::forward`] without autograd, through the fused
+    /// LayerNorm + ReLU (for forwards that are never back-propagated: targets, diagnostics).
+    pub fn infer(&self, x: &Tensor) -> Tensor {
+        tch::no_grad(|| self.run(x, self.members, &|t| t.shallow_clone(), fused::Path::Auto, false).0)
     }
 
-    /// The layers on `members` rows of the stacked weights, each weight tensor picked by `pick`.
-    fn forward_layers(&self, x: &Tensor, members: i64, pick: impl Fn(&Tensor) -> Tensor) -> Tensor {
-        let mut h =
-            if x.dim() == 2 { x.unsqueeze(0).expand([members, -1, -1], false) } else { x.shallow_clone() };
-        for l in &self.layers {
-            let (w, b) = (pick(&l.w), pick(&l.b));
-            h = match self.precision {
-                Precision::F32 => b.baddbmm(&h, &w, 1.0, 1.0),
-                Precision::Bf16 => {
-                    let bf = Kind::BFloat16;
-                    b.to_kind(bf).baddbmm(&h.to_kind(bf), &w.to_kind(bf), 1.0, 1.0).to_kind(Kind::Float)
+    /// The members `idx` (K distinct indices) only, as [`EnsembleMlp::infer`]: x (K, B, in) or
+    /// (B, in) → (K, B, out), the same values as rows `idx` of the full forward at K/E of its cost
+    /// (e.g. the 2 target heads of a Bellman target out of 4).
+    pub fn infer_members(&self, x: &Tensor, idx: &Tensor) -> Tensor {
+        tch::no_grad(|| self.run(x, idx.size()[0], &|t| t.index_select(0, idx), fused::Path::Auto, false).0)
+    }
+
+    /// The forward of [`EnsembleMlp::infer`] keeping what [`EnsembleMlp::backward`] needs:
+    /// x (B, in) → (E, B, out) and the tape.
+    pub fn forward_tape(&self, x: &Tensor) -> (Tensor, Tape) {
+        let (y, tape) =
+            tch::no_grad(|| self.run(x, self.members, &|t| t.shallow_clone(), fused::Path::Auto, true));
+        (y, tape.expect("kept"))
+    }
+
+    /// Back-propagates `dout` = ∂L/∂y (E, B, out) through the forward that made `tape` by hand
+    /// (matmuls for the linear layers, [`fused::backward`] for LayerNorm + ReLU), computing only
+    /// what `need` asks for. The same gradients as libtorch's autograd of
+    /// [`EnsembleMlp::forward`] (tested), with a third fewer passes over the activations.
+    pub fn backward(&self, tape: &Tape, dout: &Tensor, need: Need) -> Grads {
+        tch::no_grad(|| {
+            let mut params = Vec::new();
+            let mut grad = dout.shallow_clone();
+            for (i, (l, st)) in self.layers.iter().zip(&tape.steps).enumerate().rev() {
+                let (dz, db) = match (&st.hidden, &l.ln) {
+                    (Some((z, out, stats)), Some((g, _))) => {
+                        let lg = fused::backward(&grad, z, out, stats, g, fused::Path::Auto);
+                        if need == Need::Weights {
+                            params.push((l.names[2].clone(), lg.dg));
+                            params.push((l.names[3].clone(), lg.dbeta));
+                        }
+                        (lg.dz, lg.dbias)
+                    }
+                    _ => {
+                        let db = grad.sum_dim_intlist(1, true, Kind::Float);
+                        (grad, db)
+                    }
+                };
+                if need == Need::Weights {
+                    let x_t = st.input.transpose(-1, -2);
+                    params.push((l.names[0].clone(), self.matmul(&x_t, &dz)));
+                    params.push((l.names[1].clone(), db));
                 }
-            };
-            if let Some((g, beta)) = &l.ln {
-                // LayerNorm without affine, then the per-member affine as one `addcmul` and an
-                // in-place ReLU: two fewer passes over (E, B, h) forward and backward than
-                // `·g + b` then `relu()` (measured 23.4 → 19.8 ms per critic-ensemble forward +
-                // backward at E 4, B 512, h 512).
-                let last = *h.size().last().expect("3-d");
-                let n = h.layer_norm([last], None::<Tensor>, None::<Tensor>, 1e-5, false);
-                h = pick(beta).addcmul(&n, &pick(g)).relu_();
+                grad = match (i, need) {
+                    (0, Need::Weights) => break,
+                    (0, Need::Input { start, len }) => {
+                        let w = l.w.narrow(1, start, len).transpose(-1, -2);
+                        return Grads {
+                            params,
+                            input: Some(self.matmul(&dz, &w).sum_dim_intlist(0, false, Kind::Float)),
+                        };
+                    }
+                    _ => self.matmul(&dz, &l.w.transpose(-1, -2)),
+                };
+            }
+            Grads { params, input: None }
+        })
+    }
+
+    /// a·b (batched) in the ensemble's precision, as f32.
+    fn matmul(&self, a: &Tensor, b: &Tensor) -> Tensor {
+        match self.precision {
+            Precision::F32 => a.matmul(b),
+            Precision::Bf16 => {
+                a.to_kind(Kind::BFloat16).matmul(&b.to_kind(Kind::BFloat16)).to_kind(Kind::Float)
             }
         }
-        h
+    }
+
+    /// The layers on `members` rows of the stacked weights, each weight tensor picked by `pick`;
+    /// with `keep`, the tape for [`EnsembleMlp::backward`].
+    fn run(
+        &self,
+        x: &Tensor,
+        members: i64,
+        pick: &dyn Fn(&Tensor) -> Tensor,
+        path: fused::Path,
+        keep: bool,
+    ) -> (Tensor, Option<Tape>) {
+        let mut steps = Vec::new();
+        let mut h = x.shallow_clone();
+        for l in &self.layers {
+            let (w, b) = (pick(&l.w), pick(&l.b));
+            let input = if h.dim() == 2 {
+                h.unsqueeze(0).expand([members, -1, -1], false)
+            } else {
+                h.shallow_clone()
+            };
+            let z = match self.precision {
+                Precision::F32 => b.baddbmm(&input, &w, 1.0, 1.0),
+                Precision::Bf16 => {
+                    let bf = Kind::BFloat16;
+                    b.to_kind(bf).baddbmm(&input.to_kind(bf), &w.to_kind(bf), 1.0, 1.0).to_kind(Kind::Float)
+                }
+            };
+            let (out, hidden) = match &l.ln {
+                Some((g, beta)) => {
+                    let (out, stats) = fused::forward(&z, &pick(g), &pick(beta), keep, path);
+                    let hidden = stats.map(|s| (z, out.shallow_clone(), s));
+                    (out, hidden)
+                }
+                None => (z, None),
+            };
+            if keep {
+                steps.push(Step { input: h, hidden });
+            }
+            h = out;
+        }
+        (h, keep.then_some(Tape { steps }))
     }
 }
 
@@ -159,10 +280,47 @@ mod tests {
             let net = EnsembleMlp::new(&vs.root(), 4, 5, &[8, 8], 1, None, precision);
             let x = Tensor::randn([6, 5], (Kind::Float, Device::Cpu));
             let idx = Tensor::from_slice(&[3i64, 1]);
-            let sub = net.forward_members(&x, &idx);
+            let sub = net.infer_members(&x, &idx);
             assert_eq!(sub.size(), [2, 6, 1]);
             let full = net.forward(&x).index_select(0, &idx);
             assert!(f64::try_from((sub - full).abs().max()).unwrap() < 1e-6);
+        }
+    }
+
+    /// The hand-written backward equals libtorch's autograd: every parameter's gradient, and the
+    /// input's on a column range; the fused forward equals the autograd one.
+    #[test]
+    fn manual_backward_matches_autograd() {
+        // bf16: one rounding of z flips the next layer's bf16 casts, so ~1e-3 apart forward.
+        for (precision, tol_fwd, tol) in [(Precision::F32, 1e-5, 1e-4), (Precision::Bf16, 1e-2, 3e-2)] {
+            tch::manual_seed(4);
+            let vs = nn::VarStore::new(Device::Cpu);
+            let net = EnsembleMlp::new(&vs.root().sub("c"), 3, 9, &[48, 40], 2, None, precision);
+            let f = (Kind::Float, Device::Cpu);
+            let x = Tensor::randn([300, 9], f);
+            let dout = Tensor::randn([3, 300, 2], f);
+            let rel = |a: &Tensor, b: &Tensor| {
+                ((a - b).abs().max() / b.abs().max().clamp_min(1e-6)).double_value(&[])
+            };
+            // Autograd reference.
+            let xg = x.set_requires_grad(true);
+            let y = net.forward(&xg);
+            (&y * &dout).sum(Kind::Float).backward();
+            let (out, tape) = net.forward_tape(&x.detach());
+            let r = rel(&out, &y.detach());
+            assert!(r < tol_fwd, "{precision:?}: fused forward = autograd forward ({r})");
+            assert!(rel(&net.infer(&x.detach()), &out) == 0.0, "infer = forward_tape");
+            let grads = net.backward(&tape, &dout, Need::Weights);
+            let vars = vs.variables();
+            assert_eq!(grads.params.len(), vars.len(), "every parameter has a gradient");
+            for (name, g) in &grads.params {
+                let r = rel(g, &vars[name].grad());
+                assert!(r < tol, "{precision:?} {name}: relative difference {r}");
+            }
+            let dx = net.backward(&tape, &dout, Need::Input { start: 4, len: 5 }).input.unwrap();
+            assert_eq!(dx.size(), [300, 5]);
+            let r = rel(&dx, &xg.grad().narrow(1, 4, 5));
+            assert!(r < tol, "{precision:?} input gradient: relative difference {r}");
         }
     }
 

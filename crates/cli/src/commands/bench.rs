@@ -198,11 +198,15 @@ pub fn rl(args: &BenchRlArgs) -> Result<()> {
         );
     }
     for (name, c) in bench_configs() {
-        let (batched, separate) = bench_ensemble_layout(&c, args.obs_dim, args.steps);
+        let l = bench_ensemble_layout(&c, args.obs_dim, args.steps);
         println!(
-            "{name}: critic ensemble forward+backward, one batched network {batched:.2} ms vs {} separate {separate:.2} ms (ratio {:.2})",
+            "{name}: critic ensemble forward+backward, one batched network {:.2} ms vs {} separate {:.2} ms (ratio {:.2}); batched, fused + hand-written backward {:.2} ms (autograd/hand-written {:.2})",
+            l.batched,
             c.critics,
-            separate / batched
+            l.separate,
+            l.separate / l.batched,
+            l.manual,
+            l.batched / l.manual
         );
     }
     Ok(())

@@ -1,0 +1,401 @@
+//! The hidden-layer nonlinearity of an [`EnsembleMlp`](crate::nets::EnsembleMlp) — LayerNorm,
+//! per-member affine, ReLU — forward and backward in one sweep per row.
+//!
+//! z (E, B, H) → n = (z − μ)·r per row (μ the mean, r = 1/√(σ² + ε) over H) → out = max(0, g·n + β)
+//! with g, β (E, 1, H). The backward takes ∂L/∂out (E, B, H) and gives ∂L/∂z (E, B, H), ∂L/∂g,
+//! ∂L/∂β and, because the layer before is linear with a bias under z, that bias's gradient
+//! Σ_B ∂L/∂z (E, 1, H).
+//!
+//! Why hand-written: libtorch runs this as `layer_norm`, `addcmul` and `relu_` forward and seven
+//! kernels backward, each a pass over the whole (E, B, H) tensor; at the critic ensemble's sizes
+//! (4 × 512 × 512) those passes cost as much as a third of the matmuls. Here each row of H values
+//! is read once forward and once backward while it sits in the L1 cache. On a CPU f32 tensor the
+//! rows are split across libtorch's own threads ([`run_parts`]); on any other device the same math runs as tch
+//! ops ([`Path::Ops`]), which the tests also use to check the loops.
+
+use std::ops::Range;
+use std::sync::Mutex;
+
+use tch::{Device, Kind, Tensor};
+use wiresort_policy::parallel::{run_parts, threads as torch_threads};
+
+/// LayerNorm's ε.
+pub const EPS: f64 = 1e-5;
+
+/// Which implementation runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Path {
+    /// Hand-written loops on libtorch's thread count for CPU f32 tensors, otherwise [`Path::Ops`].
+    Auto,
+    /// tch ops (any device).
+    Ops,
+    /// The loops on this many threads (CPU f32 tensors only; for tests and benchmarks).
+    Loops(usize),
+}
+
+/// Per-row mean and 1/σ of a forward pass (E, B, 1) each, kept for the backward.
+#[derive(Debug)]
+pub struct RowStats {
+    mean: Tensor,
+    rstd: Tensor,
+}
+
+/// Gradients of one hidden layer's nonlinearity (see the module docs).
+#[derive(Debug)]
+pub struct LnGrads {
+    /// ∂L/∂z (E, B, H).
+    pub dz: Tensor,
+    /// ∂L/∂g (E, 1, H).
+    pub dg: Tensor,
+    /// ∂L/∂β (E, 1, H).
+    pub dbeta: Tensor,
+    /// ∂L/∂(bias of the linear layer under z) = Σ_B ∂L/∂z (E, 1, H).
+    pub dbias: Tensor,
+}
+
+/// The thread count of the loops for `t`, or `None` for the tch ops.
+fn loop_threads(path: Path, t: &Tensor) -> Option<usize> {
+    let cpu_f32 = t.device() == Device::Cpu && t.kind() == Kind::Float;
+    match path {
+        Path::Auto if cpu_f32 => Some(torch_threads()),
+        Path::Loops(n) => {
+            assert!(cpu_f32, "Path::Loops needs a CPU f32 tensor");
+            Some(n.max(1))
+        }
+        _ => None,
+    }
+}
+
+/// The f32 values of a contiguous CPU f32 tensor.
+fn values(t: &Tensor) -> &[f32] {
+    debug_assert!(t.is_contiguous() && t.kind() == Kind::Float && t.device() == Device::Cpu);
+    // SAFETY: `t` is a contiguous CPU f32 tensor of `numel` values that outlives the slice; the
+    // callers only read tensors they do not write during the slice's life.
+    unsafe { std::slice::from_raw_parts(t.data_ptr() as *const f32, t.numel()) }
+}
+
+/// The f32 values of a contiguous CPU f32 tensor that this module allocated and alone holds.
+fn values_mut(t: &mut Tensor) -> &mut [f32] {
+    debug_assert!(t.is_contiguous() && t.kind() == Kind::Float && t.device() == Device::Cpu);
+    // SAFETY: as in `values`, and `t` is a fresh tensor no other handle reads while this lives.
+    unsafe { std::slice::from_raw_parts_mut(t.data_ptr() as *mut f32, t.numel()) }
+}
+
+/// Splits `rows` into at most `threads` contiguous ranges (fewer for small inputs).
+fn row_ranges(rows: usize, row_len: usize, threads: usize) -> Vec<Range<usize>> {
+    let threads = threads.min((rows * row_len / 32_768).max(1));
+    let per = rows.div_ceil(threads);
+    (0..threads).map(|t| t * per..((t + 1) * per).min(rows)).filter(|r| !r.is_empty()).collect()
+}
+
+/// `v` cut into the rows of each range (`row_len` values per row), in order.
+fn split<'a>(mut v: &'a mut [f32], ranges: &[Range<usize>], row_len: usize) -> Vec<&'a mut [f32]> {
+    ranges
+        .iter()
+        .map(|r| {
+            let (head, rest) = std::mem::take(&mut v).split_at_mut(r.len() * row_len);
+            v = rest;
+            head
+        })
+        .collect()
+}
+
+/// Σ (x − mean)² over a row, in 8 lanes.
+#[inline(always)]
+fn centred_squares(x: &[f32], mean: f32) -> f32 {
+    let c = x.chunks_exact(8);
+    let tail: f32 = c.remainder().iter().map(|&v| (v - mean) * (v - mean)).sum();
+    let mut acc = [0f32; 8];
+    for xs in c {
+        for l in 0..8 {
+            acc[l] += (xs[l] - mean) * (xs[l] - mean);
+        }
+    }
+    acc.iter().sum::<f32>() + tail
+}
+
+/// Σ x and Σ x·y over a row, in 8 lanes so the compiler vectorises them.
+#[inline(always)]
+fn sums(x: &[f32], y: &[f32]) -> (f32, f32) {
+    let (mut a, mut b) = ([0f32; 8], [0f32; 8]);
+    let (xc, yc) = (x.chunks_exact(8), y.chunks_exact(8));
+    let (xr, yr) = (xc.remainder(), yc.remainder());
+    for (xs, ys) in xc.zip(yc) {
+        for l in 0..8 {
+            a[l] += xs[l];
+            b[l] += xs[l] * ys[l];
+        }
+    }
+    let (mut sa, mut sb) = (a.iter().sum::<f32>(), b.iter().sum::<f32>());
+    for (&xv, &yv) in xr.iter().zip(yr) {
+        sa += xv;
+        sb += xv * yv;
+    }
+    (sa, sb)
+}
+
+/// ReLU that keeps NaN (so a diverging network still shows up as a NaN loss).
+#[inline(always)]
+fn relu(a: f32) -> f32 {
+    if a < 0.0 { 0.0 } else { a }
+}
+
+/// The per-row kernels, compiled twice on x86-64: for the baseline and with AVX2 + FMA (chosen
+/// at run time), so the loops vectorise 8 wide on the CPUs that have it.
+mod simd {
+    use super::{EPS, centred_squares, relu, sums};
+
+    /// One row's inputs of the backward.
+    pub struct RowIn<'a> {
+        pub dout: &'a [f32],
+        pub z: &'a [f32],
+        pub out: &'a [f32],
+        pub g: &'a [f32],
+        pub mean: f32,
+        pub rstd: f32,
+    }
+
+    /// out = relu(g·(z − μ)·r + β) for one row; returns (μ, r).
+    #[inline(always)]
+    fn forward_body(z: &[f32], g: &[f32], beta: &[f32], out: &mut [f32]) -> (f32, f32) {
+        let h = z.len();
+        let (g, beta, out) = (&g[..h], &beta[..h], &mut out[..h]);
+        let mean = sums(z, z).0 / h as f32;
+        let rstd = 1.0 / (centred_squares(z, mean) / h as f32 + EPS as f32).sqrt();
+        for j in 0..h {
+            out[j] = relu(g[j] * ((z[j] - mean) * rstd) + beta[j]);
+        }
+        (mean, rstd)
+    }
+
+    /// One row of the backward: dz into `dz`, and dg, dβ, dbias accumulated (`n` is scratch).
+    #[inline(always)]
+    fn backward_body(
+        x: &RowIn,
+        n: &mut [f32],
+        dz: &mut [f32],
+        dg: &mut [f32],
+        dbeta: &mut [f32],
+        dbias: &mut [f32],
+    ) {
+        let h = x.z.len();
+        let (dout, out, g) = (&x.dout[..h], &x.out[..h], &x.g[..h]);
+        let (n, dz, dg, dbeta, dbias) =
+            (&mut n[..h], &mut dz[..h], &mut dg[..h], &mut dbeta[..h], &mut dbias[..h]);
+        // Pass 1: dn = relu'(out)·dout·g (into dz); accumulate dβ and dg.
+        for j in 0..h {
+            let m = if out[j] > 0.0 { dout[j] } else { 0.0 };
+            n[j] = (x.z[j] - x.mean) * x.rstd;
+            dbeta[j] += m;
+            dg[j] += m * n[j];
+            dz[j] = m * g[j];
+        }
+        let (s1, s2) = sums(dz, n);
+        let (a, c) = (s1 / h as f32, s2 / h as f32);
+        // Pass 2: dz = r·(dn − mean(dn) − n·mean(dn·n)); accumulate the bias's.
+        for j in 0..h {
+            let v = x.rstd * (dz[j] - a - n[j] * c);
+            dz[j] = v;
+            dbias[j] += v;
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    fn avx2() -> bool {
+        static HAS: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+        *HAS.get_or_init(|| is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma"))
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn forward_avx2(z: &[f32], g: &[f32], beta: &[f32], out: &mut [f32]) -> (f32, f32) {
+        forward_body(z, g, beta, out)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn backward_avx2(
+        x: &RowIn,
+        n: &mut [f32],
+        dz: &mut [f32],
+        dg: &mut [f32],
+        dbeta: &mut [f32],
+        dbias: &mut [f32],
+    ) {
+        backward_body(x, n, dz, dg, dbeta, dbias)
+    }
+
+    /// See `forward_body`.
+    pub fn forward_row(z: &[f32], g: &[f32], beta: &[f32], out: &mut [f32]) -> (f32, f32) {
+        #[cfg(target_arch = "x86_64")]
+        if avx2() {
+            // SAFETY: the CPU has AVX2 and FMA (checked above).
+            return unsafe { forward_avx2(z, g, beta, out) };
+        }
+        forward_body(z, g, beta, out)
+    }
+
+    /// See `backward_body`.
+    pub fn backward_row(
+        x: &RowIn,
+        n: &mut [f32],
+        dz: &mut [f32],
+        dg: &mut [f32],
+        dbeta: &mut [f32],
+        dbias: &mut [f32],
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if avx2() {
+            // SAFETY: the CPU has AVX2 and FMA (checked above).
+            return unsafe { backward_avx2(x, n, dz, dg, dbeta, dbias) };
+        }
+        backward_body(x, n, dz, dg, dbeta, dbias)
+    }
+}
+
+/// out = relu(g·LayerNorm(z) + β) for z (E, B, H), g and β (E, 1, H); with `keep` also the row
+/// statistics for [`backward`].
+pub fn forward(z: &Tensor, g: &Tensor, beta: &Tensor, keep: bool, path: Path) -> (Tensor, Option<RowStats>) {
+    let (e, b, h) = z.size3().expect("(E, B, H)");
+    let Some(threads) = loop_threads(path, z) else {
+        let (n, mean, rstd) = z.native_layer_norm([h], None::<Tensor>, None::<Tensor>, EPS);
+        let out = beta.addcmul(&n, g).relu_();
+        return (out, keep.then_some(RowStats { mean, rstd }));
+    };
+    let (z, g, beta) = (z.contiguous(), g.contiguous(), beta.contiguous());
+    let (hu, rows, bu) = (h as usize, (e * b) as usize, b as usize);
+    let mut out = z.empty_like();
+    let mut stats = Tensor::empty([2, e, b, 1], (Kind::Float, Device::Cpu));
+    {
+        let (zv, gv, bv) = (values(&z), values(&g), values(&beta));
+        let ranges = row_ranges(rows, hu, threads);
+        let (means, rstds) = values_mut(&mut stats).split_at_mut(rows);
+        // Each part's disjoint slices of out, mean and 1/σ.
+        let parts = split(values_mut(&mut out), &ranges, hu)
+            .into_iter()
+            .zip(split(means, &ranges, 1).into_iter().zip(split(rstds, &ranges, 1)))
+            .map(Mutex::new)
+            .collect::<Vec<_>>();
+        run_parts(ranges.len(), &|t| {
+            let mut guard = parts[t].lock().expect("one part per thread");
+            let (o, (m, q)) = &mut *guard;
+            for (i, row) in ranges[t].clone().enumerate() {
+                let at = row / bu * hu;
+                let (gm, bm, zr) = (&gv[at..][..hu], &bv[at..][..hu], &zv[row * hu..][..hu]);
+                (m[i], q[i]) = simd::forward_row(zr, gm, bm, &mut o[i * hu..][..hu]);
+            }
+        });
+    }
+    let stats = keep.then(|| RowStats { mean: stats.get(0), rstd: stats.get(1) });
+    (out, stats)
+}
+
+/// The gradients of [`forward`] given ∂L/∂out `dout` (E, B, H), the layer's input `z`, its output
+/// `out` and the kept `stats`.
+pub fn backward(
+    dout: &Tensor,
+    z: &Tensor,
+    out: &Tensor,
+    stats: &RowStats,
+    g: &Tensor,
+    path: Path,
+) -> LnGrads {
+    let (e, b, h) = z.size3().expect("(E, B, H)");
+    let Some(threads) = loop_threads(path, z) else {
+        let m = dout * out.gt(0.0).to_kind(dout.kind());
+        let n = (z - &stats.mean) * &stats.rstd;
+        let dbeta = m.sum_dim_intlist(1, true, Kind::Float);
+        let dg = (&m * &n).sum_dim_intlist(1, true, Kind::Float);
+        let dn = m * g;
+        let dz = (&dn - dn.mean_dim(-1, true, Kind::Float) - &n * (&dn * &n).mean_dim(-1, true, Kind::Float))
+            * &stats.rstd;
+        let dbias = dz.sum_dim_intlist(1, true, Kind::Float);
+        return LnGrads { dz, dg, dbeta, dbias };
+    };
+    let (dout, z, out, g) = (dout.contiguous(), z.contiguous(), out.contiguous(), g.contiguous());
+    let (mean, rstd) = (stats.mean.contiguous(), stats.rstd.contiguous());
+    let (hu, rows, bu, eh) = (h as usize, (e * b) as usize, b as usize, (e * h) as usize);
+    let mut dz = z.empty_like();
+    let ranges = row_ranges(rows, hu, threads);
+    let (dov, zv, ov, gv) = (values(&dout), values(&z), values(&out), values(&g));
+    let (mv, rv) = (values(&mean), values(&rstd));
+    // Each part's slice of dz and its own accumulators [dg | dβ | dbias] (E·H each), summed
+    // afterwards in part order, so the result depends on the thread count only.
+    let parts = split(values_mut(&mut dz), &ranges, hu)
+        .into_iter()
+        .map(|d| Mutex::new((d, vec![0f32; 3 * eh])))
+        .collect::<Vec<_>>();
+    run_parts(ranges.len(), &|t| {
+        let mut guard = parts[t].lock().expect("one part per thread");
+        let (d, acc) = &mut *guard;
+        let (dg, tail) = acc.split_at_mut(eh);
+        let (dbeta, dbias) = tail.split_at_mut(eh);
+        let mut n = vec![0f32; hu];
+        for (i, row) in ranges[t].clone().enumerate() {
+            let at = row / bu * hu;
+            let (dg, dbeta, dbias) = (&mut dg[at..][..hu], &mut dbeta[at..][..hu], &mut dbias[at..][..hu]);
+            let (dor, zr, or) = (&dov[row * hu..][..hu], &zv[row * hu..][..hu], &ov[row * hu..][..hu]);
+            let row_in =
+                simd::RowIn { dout: dor, z: zr, out: or, g: &gv[at..][..hu], mean: mv[row], rstd: rv[row] };
+            simd::backward_row(&row_in, &mut n, &mut d[i * hu..][..hu], dg, dbeta, dbias);
+        }
+    });
+    let mut total = vec![0f32; 3 * eh];
+    for p in parts {
+        let (_, acc) = p.into_inner().expect("parts done");
+        for (t, v) in total.iter_mut().zip(&acc) {
+            *t += v;
+        }
+    }
+    let part = |k: usize| Tensor::from_slice(&total[k * eh..(k + 1) * eh]).view([e, 1, h]);
+    LnGrads { dz, dg: part(0), dbeta: part(1), dbias: part(2) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn close(a: &Tensor, b: &Tensor, tol: f64) {
+        let d = (a - b).abs().max().double_value(&[]);
+        assert!(d < tol, "max difference {d}");
+    }
+
+    /// The loops, the tch ops and libtorch's autograd of the composed ops agree, forward and
+    /// backward, on several thread counts and a width that is not a multiple of 8.
+    #[test]
+    fn loops_ops_and_autograd_agree() {
+        for (threads, h) in [(1, 37), (2, 64), (3, 100)] {
+            tch::manual_seed(threads as i64);
+            let f = (Kind::Float, Device::Cpu);
+            let (e, b) = (3, 700);
+            let z = (Tensor::randn([e, b, h], f) * 2.0 + 0.5).set_requires_grad(true);
+            let g = (Tensor::randn([e, 1, h], f) * 0.5 + 1.0).set_requires_grad(true);
+            let beta = (Tensor::randn([e, 1, h], f) * 0.3).set_requires_grad(true);
+            let dout = Tensor::randn([e, b, h], f);
+            let auto =
+                beta.addcmul(&z.layer_norm([h], None::<Tensor>, None::<Tensor>, EPS, false), &g).relu();
+            (&auto * &dout).sum(Kind::Float).backward();
+            let (zd, gd, bd) = (z.detach(), g.detach(), beta.detach());
+            for path in [Path::Loops(threads), Path::Ops] {
+                let (out, stats) = forward(&zd, &gd, &bd, true, path);
+                close(&out, &auto, 1e-5);
+                let gr = backward(&dout, &zd, &out, &stats.unwrap(), &gd, path);
+                close(&gr.dz, &z.grad(), 1e-4);
+                close(&gr.dg, &g.grad(), 1e-3);
+                close(&gr.dbeta, &beta.grad(), 1e-3);
+                close(&gr.dbias, &z.grad().sum_dim_intlist(1, true, Kind::Float), 1e-3);
+            }
+        }
+    }
+
+    #[test]
+    fn nan_inputs_stay_nan() {
+        let f = (Kind::Float, Device::Cpu);
+        let z = Tensor::randn([1, 2, 16], f);
+        let _ = z.get(0).get(1).get(3).fill_(f64::NAN);
+        let (out, _) =
+            forward(&z, &Tensor::ones([1, 1, 16], f), &Tensor::zeros([1, 1, 16], f), false, Path::Auto);
+        assert!(out.get(0).get(1).isnan().all().int64_value(&[]) == 1, "a NaN row stays NaN");
+        assert!(out.get(0).get(0).isnan().any().int64_value(&[]) == 0);
+    }
+}
