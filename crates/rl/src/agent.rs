@@ -84,9 +84,10 @@ impl Net {
     }
 }
 
-/// The residual (TD3) or full (SAC) actor's output for input x (B, D + 7).
-pub fn actor_mean(actor: &EnsembleMlp, algo: Algo, x: &Tensor) -> Tensor {
-    let out = actor.forward(x).squeeze_dim(0);
+/// The residual (TD3) or full (SAC) actor's output for input x (B, D + 7); differentiable when
+/// `grad` (else through the fused no-gradient forward).
+pub fn actor_mean(actor: &EnsembleMlp, algo: Algo, x: &Tensor, grad: bool) -> Tensor {
+    let out = if grad { actor.forward(x) } else { actor.infer(x) }.squeeze_dim(0);
     match algo {
         Algo::ResidualTd3 => out.tanh(),
         Algo::Sac => out.narrow(1, 0, 7).tanh(),
@@ -193,11 +194,11 @@ impl Agent {
             let rows = obs.size()[0] as usize;
             match (self.cfg.algo, explore) {
                 (Algo::ResidualTd3, true) => {
-                    let r = actor_mean(&self.actor.net, Algo::ResidualTd3, &x);
+                    let r = actor_mean(&self.actor.net, Algo::ResidualTd3, &x, false);
                     (r + self.normal(rng, rows) * self.cfg.explore_std).clamp(-1.0, 1.0)
                 }
                 (Algo::Sac, true) => sac_sample(&self.actor.net, &x, &self.normal(rng, rows)).0,
-                (algo, false) => actor_mean(&self.actor.net, algo, &x),
+                (algo, false) => actor_mean(&self.actor.net, algo, &x, false),
             }
         })
     }
@@ -218,7 +219,7 @@ impl Agent {
             let (next_action, entropy) = match self.cfg.algo {
                 Algo::ResidualTd3 => {
                     let c = self.cfg.target_noise_clip;
-                    let r = actor_mean(&self.actor_target.net, Algo::ResidualTd3, &x);
+                    let r = actor_mean(&self.actor_target.net, Algo::ResidualTd3, &x, false);
                     let r = (r + (noise * self.cfg.target_noise).clamp(-c, c)).clamp(-1.0, 1.0);
                     (self.combine(&b.next_base, &r), None)
                 }
@@ -258,7 +259,7 @@ impl Agent {
         let x = Tensor::cat(&[&b.obs, &b.base], 1);
         let rows = b.obs.size()[0] as usize;
         let (residual, logp) = match self.cfg.algo {
-            Algo::ResidualTd3 => (actor_mean(&self.actor.net, Algo::ResidualTd3, &x), None),
+            Algo::ResidualTd3 => (actor_mean(&self.actor.net, Algo::ResidualTd3, &x, true), None),
             Algo::Sac => {
                 let (a, l) = sac_sample(&self.actor.net, &x, &self.normal(rng, rows));
                 (a, Some(l))

@@ -3,8 +3,9 @@
 //! FLOPs are counted analytically: a dense layer of a member on B rows costs 2·B·in·out forward
 //! and twice that backward. A critic update is critic forward and backward (3F_c), the forward of
 //! the `target_subset` of E target critics (F_c·subset/E) and target actor forward (F_a). An
-//! actor update is actor forward and backward (3F_a), critic forward and backward to its input
-//! only (2F_c: the critic is frozen, so no weight gradients) and one more critic forward for the advantage on
+//! actor update is actor forward and backward (3F_a), critic forward and backward to the 7 action
+//! columns of its input only (2F_c less the first layer's gradient for the D observation columns:
+//! the critic is frozen, so no weight gradients) and one more critic forward for the advantage on
 //! [`ADVANTAGE_ROWS`](crate::agent::ADVANTAGE_ROWS) of the B rows.
 
 use std::time::Instant;
@@ -110,9 +111,11 @@ pub fn bench_updates(cfg: &RlConfig, obs_dim: usize, steps: usize) -> UpdateBenc
     let f_a = mlp_flops(1, b, &fc(7));
     let per_actor = 1.0 / cfg.actor_every as f64;
     let f_adv = mlp_flops(cfg.critics, b.min(crate::agent::ADVANTAGE_ROWS), &fc(1));
+    // The first layer's input gradient for the observation columns, which the actor update skips.
+    let f_obs_grad = mlp_flops(cfg.critics, b, &[obs_dim, cfg.hidden[0]]);
     let step_gflop = (cfg.critic_updates as f64
         * ((3.0 + cfg.target_subset as f64 / cfg.critics as f64) * f_c + f_a)
-        + per_actor * (3.0 * f_a + 2.0 * f_c + f_adv))
+        + per_actor * (3.0 * f_a + 2.0 * f_c - f_obs_grad + f_adv))
         / 1e9;
     let step_ms = cfg.critic_updates as f64 * critic_ms + per_actor * actor_ms;
     UpdateBench { critic_ms, actor_ms, step_ms, step_gflop, gflops: step_gflop / (step_ms / 1e3) }

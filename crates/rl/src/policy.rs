@@ -188,7 +188,9 @@ impl RlPolicy {
         let x: Vec<f32> = obs_n.iter().chain(base_n).copied().collect();
         let r = tch::no_grad(|| {
             let t = Tensor::from_slice(&x).view([1, x.len() as i64]).to_device(self.device);
-            crate::agent::actor_mean(&self.actor, self.meta.algo, &t)
+            // The libtorch-op forward (`grad` true, under no_grad), bit-identical to the one that
+            // evaluated the committed results.
+            crate::agent::actor_mean(&self.actor, self.meta.algo, &t, true)
                 .to_kind(Kind::Float)
                 .to_device(Device::Cpu)
         });
