@@ -168,20 +168,22 @@ mod simd {
         (mean, rstd)
     }
 
-    /// One row of the backward: dz into `dz`, and dg, dβ, dbias accumulated (`n` is scratch).
+    /// One row's outputs of the backward: dz written, dg, dβ, dbias accumulated (`n` is scratch).
+    pub struct RowOut<'a> {
+        pub n: &'a mut [f32],
+        pub dz: &'a mut [f32],
+        pub dg: &'a mut [f32],
+        pub dbeta: &'a mut [f32],
+        pub dbias: &'a mut [f32],
+    }
+
+    /// One row of the backward (see [`RowOut`]).
     #[inline(always)]
-    fn backward_body(
-        x: &RowIn,
-        n: &mut [f32],
-        dz: &mut [f32],
-        dg: &mut [f32],
-        dbeta: &mut [f32],
-        dbias: &mut [f32],
-    ) {
+    fn backward_body(x: &RowIn, o: RowOut) {
         let h = x.z.len();
         let (dout, out, g) = (&x.dout[..h], &x.out[..h], &x.g[..h]);
         let (n, dz, dg, dbeta, dbias) =
-            (&mut n[..h], &mut dz[..h], &mut dg[..h], &mut dbeta[..h], &mut dbias[..h]);
+            (&mut o.n[..h], &mut o.dz[..h], &mut o.dg[..h], &mut o.dbeta[..h], &mut o.dbias[..h]);
         // Pass 1: dn = relu'(out)·dout·g (into dz); accumulate dβ and dg.
         for j in 0..h {
             let m = if out[j] > 0.0 { dout[j] } else { 0.0 };
@@ -214,15 +216,8 @@ mod simd {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    fn backward_avx2(
-        x: &RowIn,
-        n: &mut [f32],
-        dz: &mut [f32],
-        dg: &mut [f32],
-        dbeta: &mut [f32],
-        dbias: &mut [f32],
-    ) {
-        backward_body(x, n, dz, dg, dbeta, dbias)
+    fn backward_avx2(x: &RowIn, o: RowOut) {
+        backward_body(x, o)
     }
 
     /// See `forward_body`.
@@ -236,20 +231,13 @@ mod simd {
     }
 
     /// See `backward_body`.
-    pub fn backward_row(
-        x: &RowIn,
-        n: &mut [f32],
-        dz: &mut [f32],
-        dg: &mut [f32],
-        dbeta: &mut [f32],
-        dbias: &mut [f32],
-    ) {
+    pub fn backward_row(x: &RowIn, o: RowOut) {
         #[cfg(target_arch = "x86_64")]
         if avx2() {
             // SAFETY: the CPU has AVX2 and FMA (checked above).
-            return unsafe { backward_avx2(x, n, dz, dg, dbeta, dbias) };
+            return unsafe { backward_avx2(x, o) };
         }
-        backward_body(x, n, dz, dg, dbeta, dbias)
+        backward_body(x, o)
     }
 }
 
@@ -337,7 +325,8 @@ pub fn backward(
             let (dor, zr, or) = (&dov[row * hu..][..hu], &zv[row * hu..][..hu], &ov[row * hu..][..hu]);
             let row_in =
                 simd::RowIn { dout: dor, z: zr, out: or, g: &gv[at..][..hu], mean: mv[row], rstd: rv[row] };
-            simd::backward_row(&row_in, &mut n, &mut d[i * hu..][..hu], dg, dbeta, dbias);
+            let row_out = simd::RowOut { n: &mut n, dz: &mut d[i * hu..][..hu], dg, dbeta, dbias };
+            simd::backward_row(&row_in, row_out);
         }
     });
     let mut total = vec![0f32; 3 * eh];
