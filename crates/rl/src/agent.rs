@@ -111,6 +111,22 @@ fn sac_sample(actor: &EnsembleMlp, x: &Tensor, eps: &Tensor) -> (Tensor, Tensor)
     (a, gauss - squash)
 }
 
+/// What [`Agent::actor_loss`] computes.
+struct ActorLoss {
+    /// The actor loss (value only).
+    loss: Tensor,
+    /// Its stand-in for autograd: the same gradient for the actor's weights.
+    surrogate: Tensor,
+    /// The actor's output (B, 7).
+    residual: Tensor,
+    /// SAC: log π of the sampled action (B, 1).
+    logp: Option<Tensor>,
+    /// Q of every head at the executed action (E, B, 1).
+    q: Tensor,
+    /// SAC temperature (0 for TD3).
+    temp: f64,
+}
+
 /// Actor, critics, targets and optimisers.
 #[derive(Debug)]
 pub struct Agent {
@@ -253,9 +269,9 @@ impl Agent {
         }
     }
 
-    /// One actor update on `b` (TD3: maximise the mean over heads of Q(s, clip(base + α·π));
-    /// SAC: the entropy-regularised objective on the minimum of two heads, and the temperature).
-    pub fn update_actor(&mut self, b: &Batch, rng: &mut Rng) -> ActorStats {
+    /// The actor's loss on `b` (value) and the surrogate whose autograd gradient is the loss's
+    /// gradient for the actor (through the critic's hand-written backward).
+    fn actor_loss(&self, b: &Batch, rng: &mut Rng) -> ActorLoss {
         let x = Tensor::cat(&[&b.obs, &b.base], 1);
         let rows = b.obs.size()[0] as usize;
         let (residual, logp) = match self.cfg.algo {
@@ -293,6 +309,14 @@ impl Agent {
                 ((entropy.detach() - q.amin(0, false).mean(Kind::Float)), through_q + entropy)
             }
         };
+        ActorLoss { loss, surrogate, residual, logp, q, temp }
+    }
+
+    /// One actor update on `b` (TD3: maximise the mean over heads of Q(s, clip(base + α·π));
+    /// SAC: the entropy-regularised objective on the minimum of two heads, and the temperature).
+    pub fn update_actor(&mut self, b: &Batch, rng: &mut Rng) -> ActorStats {
+        let rows = b.obs.size()[0] as usize;
+        let ActorLoss { loss, surrogate, residual, logp, q, temp } = self.actor_loss(b, rng);
         self.actor_opt.backward_step(&surrogate, self.cfg.actor_lr);
         if let (Some(l), Some((_, log_temp, o))) = (&logp, self.log_temp.as_mut()) {
             let target_entropy = -7.0;
@@ -441,6 +465,72 @@ mod tests {
             last = agent.update_actor(&b, &mut rng).residual_l1;
         }
         assert!(first > 0.15 && last < 0.5 * first, "|α·r| {first} → {last}");
+    }
+
+    /// The actor's gradient from the surrogate (critic back-propagated by hand) equals libtorch's
+    /// autograd of the actor loss through the autograd critic, for TD3 with and without the
+    /// residual penalty and for SAC; the loss values agree too.
+    #[test]
+    fn actor_gradient_through_the_hand_written_critic_equals_autograd() {
+        for (algo, penalty) in [(Algo::ResidualTd3, 0.0), (Algo::ResidualTd3, 0.5), (Algo::Sac, 0.0)] {
+            let cfg = RlConfig {
+                algo,
+                hidden: vec![24, 16],
+                batch_size: 40,
+                residual_penalty: penalty,
+                alpha: 0.6,
+                precision: crate::config::Precision::F32,
+                ..RlConfig::cpu()
+            };
+            tch::manual_seed(5);
+            let agent = Agent::new(&cfg, 5, Device::Cpu);
+            let f = (Kind::Float, Device::Cpu);
+            let b = crate::replay::Batch {
+                obs: Tensor::randn([40, 5], f),
+                base: Tensor::rand([40, 7], f) * 1.6 - 0.8,
+                action: Tensor::zeros([40, 7], f),
+                reward: Tensor::zeros([40, 1], f),
+                next_obs: Tensor::zeros([40, 5], f),
+                next_base: Tensor::zeros([40, 7], f),
+                discount: Tensor::zeros([40, 1], f),
+            };
+            let grads = |loss: &Tensor| {
+                let mut vars = agent.actor.vs.variables();
+                vars.values_mut().for_each(|t| t.zero_grad());
+                loss.backward();
+                vars.into_iter().map(|(k, t)| (k, t.grad().copy())).collect::<BTreeMap<_, _>>()
+            };
+            let ours = agent.actor_loss(&b, &mut Rng::from_seed(9));
+            let ours_grads = grads(&ours.surrogate);
+            // Reference: the same loss written with autograd all the way through the critic.
+            let x = Tensor::cat(&[&b.obs, &b.base], 1);
+            let (residual, logp) = match algo {
+                Algo::ResidualTd3 => (actor_mean(&agent.actor.net, algo, &x, true), None),
+                Algo::Sac => {
+                    let (a, l) = sac_sample(&agent.actor.net, &x, &agent.normal(&mut Rng::from_seed(9), 40));
+                    (a, Some(l))
+                }
+            };
+            let q = agent.critic.net.forward(&Tensor::cat(&[&b.obs, &agent.combine(&b.base, &residual)], 1));
+            let loss = match &logp {
+                None => {
+                    let scale = q.abs().mean(Kind::Float).detach() * penalty;
+                    -q.mean(Kind::Float) + scale * residual.square().mean(Kind::Float)
+                }
+                Some(l) => (l * agent.temperature() - q.amin(0, false)).mean(Kind::Float),
+            };
+            assert!((loss.double_value(&[]) - ours.loss.double_value(&[])).abs() < 1e-5, "{algo:?} loss");
+            let want = grads(&loss);
+            for (k, g) in &want {
+                let d = (&ours_grads[k] - g).abs().max().double_value(&[]);
+                let scale = g.abs().max().double_value(&[]).max(1e-8);
+                assert!(
+                    d / scale < 1e-4,
+                    "{algo:?} penalty {penalty}: {k} relative difference {}",
+                    d / scale
+                );
+            }
+        }
     }
 
     #[test]
