@@ -98,11 +98,11 @@ impl AdamW {
         let bc1 = 1.0 - c.beta1.powi(self.step as i32);
         let sqrt_bc2 = (1.0 - c.beta2.powi(self.step as i32)).sqrt();
         let k = Coeffs {
-            decay: (1.0 - lr * c.weight_decay) as f32,
-            b1: (1.0 - c.beta1) as f32,
-            b2: (1.0 - c.beta2) as f32,
-            eps: (c.eps * sqrt_bc2) as f32,
-            scale: if lr == 0.0 { 0.0 } else { (-bc1 / (lr * sqrt_bc2)) as f32 },
+            decay: 1.0 - lr * c.weight_decay,
+            b1: 1.0 - c.beta1,
+            b2: 1.0 - c.beta2,
+            eps: c.eps * sqrt_bc2,
+            scale: if lr == 0.0 { 0.0 } else { -bc1 / (lr * sqrt_bc2) },
         };
         tch::no_grad(|| {
             for (name, p, m, v) in &mut self.slots {
@@ -118,16 +118,16 @@ impl AdamW {
                     continue;
                 }
                 if c.weight_decay != 0.0 {
-                    let _ = p.g_mul_scalar_(k.decay as f64);
+                    let _ = p.g_mul_scalar_(k.decay);
                 }
-                let _ = m.lerp_(&g, 1.0 - c.beta1);
-                let _ = v.lerp_(&g.square(), 1.0 - c.beta2);
+                let _ = m.lerp_(&g, k.b1);
+                let _ = v.lerp_(&g.square(), k.b2);
                 if lr == 0.0 {
                     continue;
                 }
                 let mut d = v.sqrt();
-                let _ = d.g_add_scalar_(c.eps * sqrt_bc2);
-                let _ = d.g_mul_scalar_(k.scale as f64);
+                let _ = d.g_add_scalar_(k.eps);
+                let _ = d.g_mul_scalar_(k.scale);
                 let _ = p.addcdiv_(m, &d);
             }
         });
@@ -181,15 +181,15 @@ impl AdamW {
 #[derive(Debug, Clone, Copy)]
 struct Coeffs {
     /// 1 − lr·wd.
-    decay: f32,
+    decay: f64,
     /// 1 − β₁.
-    b1: f32,
+    b1: f64,
     /// 1 − β₂.
-    b2: f32,
+    b2: f64,
     /// ε·√bc₂.
-    eps: f32,
+    eps: f64,
     /// −bc₁/(lr·√bc₂), or 0 at lr 0 (moments only).
-    scale: f32,
+    scale: f64,
 }
 
 /// The AdamW update of one contiguous CPU f32 parameter in one pass: p·decay, m and v lerped
@@ -207,14 +207,16 @@ fn update_loop(p: &mut Tensor, g: &Tensor, m: &mut Tensor, v: &mut Tensor, k: Co
             std::slice::from_raw_parts_mut(v.data_ptr() as *mut f32, n),
         )
     };
+    let (decay, b1, b2, eps, scale) =
+        (k.decay as f32, k.b1 as f32, k.b2 as f32, k.eps as f32, k.scale as f32);
     let kernel = |p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32]| {
         for i in 0..p.len() {
             let gi = g[i];
-            m[i] += k.b1 * (gi - m[i]);
-            v[i] += k.b2 * (gi * gi - v[i]);
-            let mut pi = p[i] * k.decay;
-            if k.scale != 0.0 {
-                pi += m[i] / ((v[i].sqrt() + k.eps) * k.scale);
+            m[i] += b1 * (gi - m[i]);
+            v[i] += b2 * (gi * gi - v[i]);
+            let mut pi = p[i] * decay;
+            if scale != 0.0 {
+                pi += m[i] / ((v[i].sqrt() + eps) * scale);
             }
             p[i] = pi;
         }
