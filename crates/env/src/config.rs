@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 use wiresort_sim::mjcf::{MAX_STICKS, STICK_LENGTH, TABLE_HALF};
 
+use crate::cable_config::{CableTaskConfig, TaskKind};
 use crate::error::ConfigError;
 
 /// Reward mode.
@@ -43,7 +44,11 @@ pub struct InitRegion {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EnvConfig {
-    /// Number of sticks, 1..=8.
+    /// The task: `sticks` (default; left out of the JSON) or `cables`.
+    #[serde(skip_serializing_if = "TaskKind::is_sticks")]
+    pub task: TaskKind,
+    /// Number of objects (sticks, or wires for `task = "cables"`; JSON accepts `wires`), 1..=8.
+    #[serde(alias = "wires")]
     pub sticks: usize,
     /// Episode length in control steps (20 Hz).
     pub horizon: usize,
@@ -74,11 +79,16 @@ pub struct EnvConfig {
     pub min_goal_distance: f64,
     /// Run seed: resets of a `VecEnv` and of CLI commands derive from it.
     pub seed: u64,
+    /// The wire task's settings (`task = "cables"`; `None` takes the defaults). The stick fields
+    /// above that concern sticks only (regions, gaps, tolerances, goal yaw) are ignored by it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cables: Option<CableTaskConfig>,
 }
 
 impl Default for EnvConfig {
     fn default() -> Self {
         Self {
+            task: TaskKind::Sticks,
             sticks: 1,
             horizon: 500,
             reward: RewardMode::Shaped,
@@ -94,6 +104,7 @@ impl Default for EnvConfig {
             min_stick_gap: 0.02,
             min_goal_distance: 0.08,
             seed: 0,
+            cables: None,
         }
     }
 }
@@ -126,6 +137,56 @@ impl EnvConfig {
         Self { sticks, ..Self::default() }
     }
 
+    /// Horizon of the wire task for `wires` wires (control steps): 1.5× the expert's 99th
+    /// percentile episode length, measured in `docs/results.md`.
+    pub fn cable_horizon(wires: usize) -> usize {
+        100 + 150 * wires
+    }
+
+    /// The default configuration of the wire task with `wires` wires.
+    pub fn for_cables(wires: usize) -> Self {
+        Self {
+            task: TaskKind::Cables,
+            sticks: wires,
+            horizon: Self::cable_horizon(wires),
+            cables: Some(CableTaskConfig::default()),
+            ..Self::default()
+        }
+    }
+
+    /// The wire task's settings (defaults when left out).
+    pub fn cable_task(&self) -> CableTaskConfig {
+        self.cables.clone().unwrap_or_default()
+    }
+
+    /// Compiles the scene this configuration simulates (sticks, or wires with their plugin).
+    pub fn compile_model(&self) -> Result<wiresort_sim::SharedModel, wiresort_sim::SimError> {
+        match self.task {
+            TaskKind::Sticks => wiresort_sim::compile_scene(self.sticks),
+            TaskKind::Cables => self.cable_task().scene(self.sticks).compile(),
+        }
+    }
+
+    /// The heading every object must end at (rad): `goal_yaw` for sticks, `cables.slot_yaw`
+    /// for wires.
+    pub fn goal_heading(&self) -> f64 {
+        match self.task {
+            TaskKind::Sticks => self.goal_yaw,
+            TaskKind::Cables => self.cable_task().slot_yaw,
+        }
+    }
+
+    /// Success tolerances `(position (m), angle (rad))` of one object.
+    pub fn tolerances(&self) -> (f64, f64) {
+        match self.task {
+            TaskKind::Sticks => (self.success_pos_tol, self.success_yaw_tol),
+            TaskKind::Cables => {
+                let c = self.cable_task();
+                (c.end_pos_tol, c.end_dir_tol)
+            }
+        }
+    }
+
     /// Start regions, one per stick (defaults filled in).
     pub fn init_regions(&self) -> Vec<InitRegion> {
         self.init_regions
@@ -142,10 +203,13 @@ impl EnvConfig {
 
     /// The configuration with every default filled in (what runs record).
     pub fn resolved(&self) -> Self {
-        Self {
-            init_regions: Some(self.init_regions()),
-            goal_regions: Some(self.goal_regions()),
-            ..self.clone()
+        match self.task {
+            TaskKind::Sticks => Self {
+                init_regions: Some(self.init_regions()),
+                goal_regions: Some(self.goal_regions()),
+                ..self.clone()
+            },
+            TaskKind::Cables => Self { cables: Some(self.cable_task()), ..self.clone() },
         }
     }
 
@@ -165,6 +229,9 @@ impl EnvConfig {
         if self.horizon == 0 {
             return bad("horizon".into(), "must be at least 1 step".into());
         }
+        if !self.goal_yaw.is_finite() {
+            return bad("goal_yaw".into(), "must be finite".into());
+        }
         for (name, v) in
             [("success_pos_tol", self.success_pos_tol), ("success_yaw_tol", self.success_yaw_tol)]
         {
@@ -183,8 +250,25 @@ impl EnvConfig {
                 return bad(name.into(), format!("{v} must be a non-negative number"));
             }
         }
-        if !self.goal_yaw.is_finite() {
-            return bad("goal_yaw".into(), "must be finite".into());
+        match self.task {
+            TaskKind::Cables => {
+                if self.init_regions.is_some() || self.goal_regions.is_some() {
+                    let f = if self.init_regions.is_some() { "init_regions" } else { "goal_regions" };
+                    return bad(
+                        f.into(),
+                        "is a stick-task setting; the wire task's layout is under `cables`".into(),
+                    );
+                }
+                return self.cable_task().validate(self.sticks);
+            }
+            TaskKind::Sticks => {
+                if self.cables.is_some() {
+                    return bad(
+                        "cables".into(),
+                        "is set but task is `sticks` (add \"task\": \"cables\")".into(),
+                    );
+                }
+            }
         }
         // A stick centred at c reaches c ± L/2 along its axis: keep centres that far inside.
         let limit = TABLE_HALF - STICK_LENGTH / 2.0;

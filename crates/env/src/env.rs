@@ -1,7 +1,10 @@
 //! `WireSortEnv`: the single-environment API (`reset(seed)`, `step(&Action)`).
 
-use wiresort_sim::{Physics, Pose, SharedModel, compile_scene};
+use wiresort_sim::{Physics, Pose, SharedModel};
 
+use crate::cable_config::TaskKind;
+use crate::cable_layout::sample_layout;
+use crate::cable_task::{WireState, separated};
 use crate::config::EnvConfig;
 use crate::error::EnvError;
 use crate::obs::{ACTION_DIM, ACTION_NAMES, ObsLayout};
@@ -90,6 +93,8 @@ pub struct PrivilegedState {
     pub goals: Vec<Pose>,
     /// Goal yaw (rad).
     pub goal_yaw: f64,
+    /// The wires (wire task; empty for sticks).
+    pub wires: Vec<WireState>,
 }
 
 /// The wire-sorting task over one MuJoCo simulation.
@@ -107,7 +112,7 @@ impl WireSortEnv {
     /// Validates `config` and compiles its scene.
     pub fn new(config: EnvConfig) -> Result<Self, EnvError> {
         config.validate()?;
-        let model = compile_scene(config.sticks)?;
+        let model = config.compile_model()?;
         Self::with_model(config, model)
     }
 
@@ -115,13 +120,17 @@ impl WireSortEnv {
     pub fn with_model(config: EnvConfig, model: SharedModel) -> Result<Self, EnvError> {
         config.validate()?;
         let physics = Physics::new(model)?;
-        if physics.sticks() != config.sticks {
+        let (have, kind) = match config.task {
+            TaskKind::Sticks => (physics.sticks(), "sticks"),
+            TaskKind::Cables => (physics.cables(), "wires"),
+        };
+        if have != config.sticks {
             return Err(EnvError::Config(crate::error::ConfigError::Invalid {
                 field: "sticks".into(),
-                reason: format!("{} but the model has {} sticks", config.sticks, physics.sticks()),
+                reason: format!("{} but the model has {have} {kind}", config.sticks),
             }));
         }
-        let layout = ObsLayout::new(config.sticks);
+        let layout = ObsLayout::for_config(&config);
         let last_obs = vec![0.0; layout.dim()];
         Ok(Self { config, physics, layout, t: 0, running: false, last_obs })
     }
@@ -131,7 +140,7 @@ impl WireSortEnv {
         &self.config
     }
 
-    /// Observation dimension, `50 + 10·N`.
+    /// Observation dimension (`50 + 10·N` for sticks, `50 + (3·K + 13)·N` for wires).
     pub fn obs_dim(&self) -> usize {
         self.layout.dim()
     }
@@ -148,12 +157,49 @@ impl WireSortEnv {
 
     /// Starts an episode; the reset is a pure function of (config, `seed`).
     pub fn reset(&mut self, seed: u64) -> Result<Vec<f32>, EnvError> {
-        let p = sample_placement(&self.config, seed)?;
-        self.physics.reset(p.arm_q, &p.sticks, &p.goals);
+        match self.config.task {
+            TaskKind::Sticks => {
+                let p = sample_placement(&self.config, seed)?;
+                self.physics.reset(p.arm_q, &p.sticks, &p.goals);
+            }
+            TaskKind::Cables => self.reset_wires(seed)?,
+        }
         self.t = 0;
         self.running = true;
         self.last_obs = self.observation();
         Ok(self.last_obs.clone())
+    }
+
+    /// Lays the wires out for reset `seed` and lets them settle under gravity with the arm
+    /// holding still; a layout that diverges, penetrates or keeps moving is an error naming the
+    /// cable settings (they make the simulation unstable).
+    fn reset_wires(&mut self, seed: u64) -> Result<(), EnvError> {
+        let c = self.config.cable_task();
+        let layout = sample_layout(&self.config, seed)?;
+        self.physics.reset(layout.arm_q, &[], &layout.slots);
+        for (i, q) in layout.joints.iter().enumerate() {
+            self.physics.set_cable_joints(i, q);
+        }
+        let unstable = |reason: String| {
+            EnvError::Config(crate::error::ConfigError::Invalid {
+                field: "cables".into(),
+                reason: format!(
+                    "reset seed {seed}: the wire layout did not settle ({reason}); the material, segments, damping or armature make the simulation unstable"
+                ),
+            })
+        };
+        for _ in 0..c.settle_steps {
+            self.physics.control_step(&[0.0; 6], 0.0).map_err(|d| unstable(d.to_string()))?;
+        }
+        let depth = self.physics.max_penetration();
+        if depth > 2.0 * c.material.radius {
+            return Err(unstable(format!("contacts penetrate {:.1} mm", 1e3 * depth)));
+        }
+        let speed = (0..self.config.sticks).map(|i| self.physics.cable_joint_speed(i)).fold(0.0, f64::max);
+        if !(speed < 5.0) {
+            return Err(unstable(format!("a wire still turns at {speed:.1} rad/s")));
+        }
+        Ok(())
     }
 
     /// Advances one control step (25 physics substeps).
@@ -167,6 +213,12 @@ impl WireSortEnv {
         self.t += 1;
         let (errors, placed) = self.stick_errors();
         let (mut reward, mut success) = task::reward(&errors, &self.config);
+        if success && self.config.task == TaskKind::Cables {
+            success = separated(&self.wires(), self.config.cable_task().separation_length);
+            if !success {
+                reward -= self.config.success_bonus;
+            }
+        }
         let divergence = result.err().map(|d| d.to_string());
         let obs = if divergence.is_some() {
             reward = 0.0;
@@ -191,13 +243,27 @@ impl WireSortEnv {
         })
     }
 
+    /// The wires' state (empty for the stick task).
+    pub fn wires(&self) -> Vec<WireState> {
+        match self.config.task {
+            TaskKind::Sticks => Vec::new(),
+            TaskKind::Cables => {
+                let c = self.config.cable_task();
+                (0..self.config.sticks).map(|i| WireState::read(&self.physics, i, &c)).collect()
+            }
+        }
+    }
+
     fn stick_errors(&self) -> (Vec<StickError>, Vec<bool>) {
-        let errors: Vec<StickError> = (0..self.config.sticks)
-            .map(|i| {
-                let goal = self.physics.goal_pose(i);
-                task::stick_error(&self.physics.stick_pose(i), &goal.pos, self.config.goal_yaw)
-            })
-            .collect();
+        let errors: Vec<StickError> = match self.config.task {
+            TaskKind::Sticks => (0..self.config.sticks)
+                .map(|i| {
+                    let goal = self.physics.goal_pose(i);
+                    task::stick_error(&self.physics.stick_pose(i), &goal.pos, self.config.goal_yaw)
+                })
+                .collect(),
+            TaskKind::Cables => self.wires().iter().map(WireState::error).collect(),
+        };
         let placed = errors.iter().map(|e| task::placed(e, &self.config)).collect();
         (errors, placed)
     }
@@ -218,11 +284,26 @@ impl WireSortEnv {
         let (fq, fqd) = p.fingers();
         o.extend_from_slice(&fq);
         o.extend_from_slice(&fqd);
-        for i in 0..self.config.sticks {
-            let s = p.stick_pose(i);
-            o.extend_from_slice(&s.pos);
-            o.extend_from_slice(&s.quat);
-            o.extend_from_slice(&p.goal_pose(i).pos);
+        match self.config.task {
+            TaskKind::Sticks => {
+                for i in 0..self.config.sticks {
+                    let s = p.stick_pose(i);
+                    o.extend_from_slice(&s.pos);
+                    o.extend_from_slice(&s.quat);
+                    o.extend_from_slice(&p.goal_pose(i).pos);
+                }
+            }
+            TaskKind::Cables => {
+                let k = self.config.cable_task().keypoints;
+                for w in self.wires() {
+                    o.extend(w.keypoints(k).into_iter().flatten());
+                    o.extend_from_slice(&w.tip);
+                    o.extend_from_slice(&w.tip_dir);
+                    o.extend_from_slice(&w.slot.pos);
+                    o.extend_from_slice(&w.slot_dir());
+                    o.push(if task::placed(&w.error(), &self.config) { 1.0 } else { 0.0 });
+                }
+            }
         }
         debug_assert_eq!(o.len(), self.layout.dim());
         o.into_iter().map(|v| v as f32).collect()
@@ -231,7 +312,8 @@ impl WireSortEnv {
     /// Privileged state for scripted experts (the oracle).
     pub fn privileged(&self) -> PrivilegedState {
         let p = &self.physics;
-        let n = self.config.sticks;
+        let n = if self.config.task == TaskKind::Sticks { self.config.sticks } else { 0 };
+        let goals = (0..self.config.sticks).map(|i| p.goal_pose(i)).collect();
         PrivilegedState {
             eef_pos: p.eef_pos(),
             eef_quat: p.eef_site_quat(),
@@ -239,8 +321,9 @@ impl WireSortEnv {
             gripper_width: p.gripper_width(),
             sticks: (0..n).map(|i| p.stick_pose(i)).collect(),
             stick_speeds: (0..n).map(|i| p.stick_speed(i)).collect(),
-            goals: (0..n).map(|i| p.goal_pose(i)).collect(),
-            goal_yaw: self.config.goal_yaw,
+            goals,
+            goal_yaw: self.config.goal_heading(),
+            wires: self.wires(),
         }
     }
 

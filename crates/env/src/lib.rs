@@ -9,6 +9,9 @@
 //! The env speaks `f32`/`f64` slices and small structs; it never sees tensors.
 
 pub mod bench;
+pub mod cable_config;
+pub mod cable_layout;
+pub mod cable_task;
 pub mod config;
 pub mod env;
 pub mod error;
@@ -19,6 +22,7 @@ pub mod task;
 pub mod vec_env;
 pub mod wire_geometry;
 
+pub use cable_config::{CableTaskConfig, TaskKind};
 pub use config::{EnvConfig, InitRegion, Rect, RewardMode};
 pub use env::{Action, PrivilegedState, Step, StepInfo, WireSortEnv};
 pub use error::{ConfigError, EnvError};

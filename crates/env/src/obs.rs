@@ -15,6 +15,18 @@
 //! | stick{i}_pos    | 3    | stick centre (m, world)                             |
 //! | stick{i}_quat   | 4    | stick orientation `[w, x, y, z]` (axis = local x)   |
 //! | stick{i}_goal   | 3    | goal position of the stick centre (m, world)        |
+//!
+//! The wire task (`task = "cables"`) has the same 50 proprioceptive values, then per wire
+//! `3·K + 13` (`K` = `cables.keypoints`, 8 by default: 37 per wire):
+//!
+//! | field             | dims | content                                                  |
+//! |-------------------|------|----------------------------------------------------------|
+//! | wire{i}_keypoints | 3·K  | points evenly spaced by arc length, the tip last (m)     |
+//! | wire{i}_end_pos   | 3    | free end (tip) position (m, world)                       |
+//! | wire{i}_end_dir   | 3    | unit direction the free end points (last segment)        |
+//! | wire{i}_slot_pos  | 3    | where the free end must lie (m, world)                   |
+//! | wire{i}_slot_dir  | 3    | unit direction the free end must point                   |
+//! | wire{i}_placed    | 1    | 1 when the end is within the slot's tolerances, else 0   |
 
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
@@ -55,6 +67,39 @@ pub struct ObsLayout {
 impl ObsLayout {
     /// The layout for `sticks` sticks.
     pub fn new(sticks: usize) -> Self {
+        Self::build(|push| {
+            for i in 0..sticks {
+                push(format!("stick{i}_pos"), 3);
+                push(format!("stick{i}_quat"), 4);
+                push(format!("stick{i}_goal"), 3);
+            }
+        })
+    }
+
+    /// The layout for `wires` wires observed through `keypoints` keypoints each.
+    pub fn for_wires(wires: usize, keypoints: usize) -> Self {
+        Self::build(|push| {
+            for i in 0..wires {
+                push(format!("wire{i}_keypoints"), 3 * keypoints);
+                push(format!("wire{i}_end_pos"), 3);
+                push(format!("wire{i}_end_dir"), 3);
+                push(format!("wire{i}_slot_pos"), 3);
+                push(format!("wire{i}_slot_dir"), 3);
+                push(format!("wire{i}_placed"), 1);
+            }
+        })
+    }
+
+    /// The layout of an environment configured by `config` (its task and object count).
+    pub fn for_config(config: &crate::EnvConfig) -> Self {
+        match config.task {
+            crate::TaskKind::Sticks => Self::new(config.sticks),
+            crate::TaskKind::Cables => Self::for_wires(config.sticks, config.cable_task().keypoints),
+        }
+    }
+
+    /// The proprioceptive fields followed by what `objects` pushes.
+    fn build(objects: impl FnOnce(&mut dyn FnMut(String, usize))) -> Self {
         let mut fields = Vec::new();
         let mut at = 0;
         let mut push = |name: String, len: usize| {
@@ -75,11 +120,7 @@ impl ObsLayout {
         ] {
             push(name.to_string(), len);
         }
-        for i in 0..sticks {
-            push(format!("stick{i}_pos"), 3);
-            push(format!("stick{i}_quat"), 4);
-            push(format!("stick{i}_goal"), 3);
-        }
+        objects(&mut push);
         Self { fields }
     }
 
@@ -98,9 +139,14 @@ impl ObsLayout {
         self.fields.iter().find(|f| f.name == name).map(ObsField::range)
     }
 
-    /// Number of sticks this layout describes.
+    /// Number of objects (sticks or wires) this layout describes.
     pub fn sticks(&self) -> usize {
-        (self.dim() - PROPRIO_DIM) / PER_STICK_DIM
+        self.fields.iter().filter(|f| f.name.ends_with("_goal") || f.name.ends_with("_slot_pos")).count()
+    }
+
+    /// Whether this is a wire-task layout.
+    pub fn is_wires(&self) -> bool {
+        self.fields.iter().any(|f| f.name.ends_with("_slot_pos"))
     }
 
     /// Column names, one per dimension (`eef_pos[0]`, ...), e.g. for CSV headers.

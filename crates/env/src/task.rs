@@ -23,7 +23,8 @@ pub fn stick_error(stick: &Pose, goal_pos: &[f64; 3], goal_yaw: f64) -> StickErr
 
 /// Whether one stick is within the success tolerances.
 pub fn placed(e: &StickError, config: &EnvConfig) -> bool {
-    e.pos <= config.success_pos_tol && e.yaw <= config.success_yaw_tol
+    let (pos_tol, yaw_tol) = config.tolerances();
+    e.pos <= pos_tol && e.yaw <= yaw_tol
 }
 
 /// Success (every stick placed) and the reward for it.

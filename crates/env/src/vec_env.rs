@@ -8,8 +8,6 @@
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
-use wiresort_sim::compile_scene;
-
 use crate::config::EnvConfig;
 use crate::env::{Action, Step, WireSortEnv};
 use crate::error::EnvError;
@@ -56,7 +54,7 @@ impl VecEnv {
     /// (0: one per core; never more than `num_envs`). The run seed is `config.seed`.
     pub fn new(config: EnvConfig, num_envs: usize, threads: usize) -> Result<Self, EnvError> {
         config.validate()?;
-        let model = compile_scene(config.sticks)?;
+        let model = config.compile_model()?;
         let slots = (0..num_envs.max(1))
             .map(|_| Ok(Slot { env: WireSortEnv::with_model(config.clone(), model.clone())?, episode: 0 }))
             .collect::<Result<Vec<_>, EnvError>>()?;

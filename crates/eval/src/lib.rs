@@ -12,7 +12,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 use wiresort_env::rng::derive_seed;
 use wiresort_env::{EnvConfig, EnvError, WireSortEnv};
-use wiresort_oracle::{Expert, OracleConfig, PhaseTracker};
+use wiresort_oracle::{Expert, ObjectGeometry, OracleConfig, PhaseTracker};
 use wiresort_policy::{Policy, PolicyError};
 
 /// Errors of evaluation.
@@ -95,13 +95,13 @@ fn run_episode(
 ) -> Result<EpisodeResult, EvalError> {
     let mut obs = env.reset(seed)?;
     let cfg = env.config().clone();
-    let mut tracker =
-        PhaseTracker::new(OracleConfig::default(), env.obs_index_map().clone(), cfg.goal_yaw, None);
+    let oracle_cfg = OracleConfig::for_task(cfg.task);
+    let mut tracker = PhaseTracker::for_env(oracle_cfg.clone(), &cfg, None);
     let mut expert = match actor {
         Actor::Oracle(orders) => {
             let order =
                 orders.get(index % orders.len().max(1)).cloned().unwrap_or_else(|| (0..cfg.sticks).collect());
-            Some(Expert::new(OracleConfig::default(), order))
+            Some(Expert::new(oracle_cfg, order, ObjectGeometry::of(&cfg)))
         }
         Actor::Learned(p) => {
             // The policy's own noise (action-chunk sampling) follows the episode's reset seed.
@@ -144,7 +144,7 @@ pub fn evaluate(
     on_done: &(dyn Fn(&EpisodeResult) + Sync),
 ) -> Result<EvalReport, EvalError> {
     env_cfg.validate().map_err(EnvError::from)?;
-    let model = wiresort_sim::compile_scene(env_cfg.sticks).map_err(EnvError::from)?;
+    let model = env_cfg.compile_model().map_err(EnvError::from)?;
     let pool =
         rayon::ThreadPoolBuilder::new().num_threads(workers).build().map_err(|_| EvalError::Pool(workers))?;
     let results: Vec<EpisodeResult> = pool.install(|| {

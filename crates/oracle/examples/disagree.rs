@@ -10,8 +10,7 @@ fn main() {
     let mut env = WireSortEnv::new(cfg.clone()).expect("env");
     for p in plan(OrderMode::Random, 2, 0, n) {
         let ep = run_expert(&mut env, &p, &OracleConfig::default()).expect("episode");
-        let mut tr =
-            PhaseTracker::new(OracleConfig::default(), env.obs_index_map().clone(), cfg.goal_yaw, None);
+        let mut tr = PhaseTracker::for_env(OracleConfig::default(), &cfg, None);
         for t in 0..ep.len() {
             let (ph, a) = tr.update(&ep.obs[t]).expect("tracker");
             if std::env::var("VERBOSE").is_ok() && p.index < 3 && t < 8 {

@@ -1,11 +1,15 @@
 //! Prints a per-step trace of one expert episode (debugging aid):
-//! `cargo run --release -p wiresort-oracle --example trace -- STICKS SEED [ORDER...]`.
+//! `cargo run --release -p wiresort-oracle --example trace -- [cables] N SEED [ORDER...]`.
 
 use wiresort_env::{EnvConfig, WireSortEnv};
-use wiresort_oracle::{Expert, OracleConfig, TaskView};
+use wiresort_oracle::{Expert, ObjectGeometry, TaskView};
 
 fn main() {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let cables = args.first().is_some_and(|a| a == "cables");
+    if cables {
+        args.remove(0);
+    }
     let sticks: usize = args.first().and_then(|s| s.parse().ok()).unwrap_or(1);
     let seed: u64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(0);
     let order: Vec<usize> = if args.len() > 2 {
@@ -13,12 +17,14 @@ fn main() {
     } else {
         (0..sticks).collect()
     };
-    let mut env = WireSortEnv::new(EnvConfig::for_sticks(sticks)).expect("env");
+    let cfg = if cables { EnvConfig::for_cables(sticks) } else { EnvConfig::for_sticks(sticks) };
+    let geometry = ObjectGeometry::of(&cfg);
+    let mut env = WireSortEnv::new(cfg).expect("env");
     env.reset(seed).expect("reset");
-    let mut expert = Expert::new(OracleConfig::default(), order);
+    let mut expert = Expert::for_env(order, env.config());
     loop {
         let p = env.privileged();
-        let v = TaskView::from_privileged(&p);
+        let v = TaskView::from_privileged(&p, geometry);
         let s = expert.act(&p);
         let st = v.sticks[s.active];
         println!(
@@ -39,7 +45,13 @@ fn main() {
         );
         let out = env.step(&s.action).expect("step");
         if out.done() {
-            println!("done: success {} after {} steps {:?}", out.success, env.elapsed(), out.info.divergence);
+            println!(
+                "done: success {} after {} steps {:?} errors {:?}",
+                out.success,
+                env.elapsed(),
+                out.info.divergence,
+                out.info.stick_errors
+            );
             break;
         }
     }

@@ -2,7 +2,6 @@
 
 use rayon::prelude::*;
 use wiresort_env::{EnvConfig, WireSortEnv};
-use wiresort_sim::compile_scene;
 
 use crate::config::OracleConfig;
 use crate::episode::{Episode, run_expert};
@@ -19,7 +18,7 @@ pub fn run_many(
     on_done: &(dyn Fn(&Episode) + Sync),
 ) -> Result<Vec<Episode>, OracleError> {
     env_cfg.validate().map_err(wiresort_env::EnvError::from)?;
-    let model = compile_scene(env_cfg.sticks).map_err(wiresort_env::EnvError::from)?;
+    let model = env_cfg.compile_model().map_err(wiresort_env::EnvError::from)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(workers)
         .build()

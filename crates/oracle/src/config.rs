@@ -41,12 +41,41 @@ pub struct OracleConfig {
     pub yaw_gain: f64,
     /// Gain holding the gripper axis vertical (action per radian of tilt).
     pub tilt_gain: f64,
+    /// Largest arm action while carrying (Lift, Transport, Place): 1 is full speed (5 cm and
+    /// 0.5 rad per step); a wire dragging its rest over the table needs less.
+    pub carry_speed: f64,
     /// Attempts per stick before the expert gives up on it.
     pub max_attempts: usize,
     /// Standard deviation of Gaussian noise added to the executed arm action (DART-style data
     /// collection: the recorded label stays the expert's action, the state visits the expert's
     /// corrections). 0 executes the expert's action.
     pub action_noise: f64,
+}
+
+impl OracleConfig {
+    /// The thresholds for `task`: the defaults for sticks; for wires the grasp is lower and more
+    /// precise (the pads end 4.4 mm below the grip site and must straddle a 1.6 mm wire lying on
+    /// the table: the grip site stops 4 mm above the wire's axis) and the carry lower (the rest of
+    /// the wire hangs from the hand back to the clamp).
+    pub fn for_task(task: wiresort_env::TaskKind) -> Self {
+        match task {
+            wiresort_env::TaskKind::Sticks => Self::default(),
+            wiresort_env::TaskKind::Cables => Self {
+                hover_height: 0.05,
+                grasp_height: 0.0032,
+                carry_height: 0.06,
+                place_clearance: 0.002,
+                retreat_height: 0.06,
+                align_xy_tol: 0.004,
+                descend_z_tol: 0.0015,
+                place_xy_tol: 0.006,
+                // The pads touch a wire of diameter d at an opening of d + 1 mm.
+                grasp_width_margin: 0.0015,
+                carry_speed: 0.4,
+                ..Self::default()
+            },
+        }
+    }
 }
 
 impl Default for OracleConfig {
@@ -70,6 +99,7 @@ impl Default for OracleConfig {
             yaw_gain: 2.0,
             tilt_gain: 2.0,
             max_attempts: 3,
+            carry_speed: 1.0,
             action_noise: 0.0,
         }
     }

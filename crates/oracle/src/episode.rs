@@ -8,6 +8,7 @@ use crate::expert::Expert;
 use crate::order::PlannedEpisode;
 use crate::phase::Phase;
 use crate::tracker::PhaseTracker;
+use crate::view::ObjectGeometry;
 
 /// One recorded expert episode of `T` steps.
 #[derive(Debug, Clone, PartialEq)]
@@ -69,8 +70,7 @@ impl Episode {
         cfg: &OracleConfig,
         order: Option<Vec<usize>>,
     ) -> Result<f64, OracleError> {
-        let mut tracker =
-            PhaseTracker::new(cfg.clone(), env.obs_index_map().clone(), env.config().goal_yaw, order);
+        let mut tracker = PhaseTracker::for_env(cfg.clone(), env.config(), order);
         let mut agree = 0;
         for t in 0..self.len() {
             let (p, a) = tracker.update(&self.obs[t])?;
@@ -94,7 +94,7 @@ pub fn run_expert(
     if sorted != (0..n).collect::<Vec<_>>() {
         return Err(OracleError::BadOrder { order: plan.order.clone(), sticks: n });
     }
-    let mut expert = Expert::new(cfg.clone(), plan.order.clone());
+    let mut expert = Expert::new(cfg.clone(), plan.order.clone(), ObjectGeometry::of(env.config()));
     let mut ep = Episode {
         seed: plan.seed,
         order: plan.order.clone(),

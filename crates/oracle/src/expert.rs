@@ -2,16 +2,14 @@
 //! OSC_POSE deltas towards each phase's target.
 
 use wiresort_env::{Action, PrivilegedState};
-use wiresort_sim::mjcf::{STICK_RADIUS, TABLE_TOP_Z};
+use wiresort_sim::mjcf::TABLE_TOP_Z;
 
 use crate::config::OracleConfig;
 use std::f64::consts::PI;
 
-use wiresort_sim::rotation::wrap_half_pi;
-
 use crate::fsm::{PhaseMachine, StickOrder, wrap_pi};
 use crate::phase::Phase;
-use crate::view::TaskView;
+use crate::view::{ObjectGeometry, TaskView};
 
 /// Gripper command: open.
 const OPEN: f32 = -1.0;
@@ -33,6 +31,7 @@ pub struct ExpertStep {
 #[derive(Debug, Clone)]
 pub struct Expert {
     fsm: PhaseMachine,
+    geometry: ObjectGeometry,
     /// Grip-site xy where the current stick was grasped (the lift goes straight up from it).
     grasp_xy: Option<[f64; 2]>,
     /// Finger heading that puts the held stick at the goal yaw, chosen once per transport.
@@ -40,10 +39,21 @@ pub struct Expert {
 }
 
 impl Expert {
-    /// An expert that handles the sticks in `order` (a permutation of 0..N).
-    pub fn new(cfg: OracleConfig, order: Vec<usize>) -> Self {
+    /// An expert that handles the objects (sticks or wires, shaped as `geometry`) in `order` (a
+    /// permutation of 0..N).
+    pub fn new(cfg: OracleConfig, order: Vec<usize>, geometry: ObjectGeometry) -> Self {
         let n = order.len();
-        Self { fsm: PhaseMachine::new(cfg, StickOrder::Given(order), n), grasp_xy: None, carry_heading: None }
+        Self {
+            fsm: PhaseMachine::new(cfg, StickOrder::Given(order), n),
+            geometry,
+            grasp_xy: None,
+            carry_heading: None,
+        }
+    }
+
+    /// The expert of the task `env` configures, with that task's default thresholds.
+    pub fn for_env(order: Vec<usize>, env: &wiresort_env::EnvConfig) -> Self {
+        Self::new(OracleConfig::for_task(env.task), order, ObjectGeometry::of(env))
     }
 
     /// Whether every stick has been handled.
@@ -53,7 +63,7 @@ impl Expert {
 
     /// The expert's action and labels for the current privileged state.
     pub fn act(&mut self, state: &PrivilegedState) -> ExpertStep {
-        let v = TaskView::from_privileged(state);
+        let v = TaskView::from_privileged(state, self.geometry);
         let (phase, active) = self.fsm.update(&v);
         let action = self.control(&v, phase, active);
         ExpertStep { action, phase, active }
@@ -63,13 +73,15 @@ impl Expert {
     /// options, the first step of a transport picks the one ending closest to the home heading
     /// (the wrist stays within its range); later steps keep to that choice.
     fn carry_turn(&mut self, v: &TaskView, s: usize) -> f64 {
-        let base = wrap_half_pi(v.goal_yaw - v.sticks[s].yaw);
+        let base = v.geometry.wrap(v.goal_yaw - v.sticks[s].yaw);
+        // The equivalent turns: modulo π for a stick, modulo 2π for a wire's end.
+        let period = if v.geometry.half_turn_symmetric { PI } else { 2.0 * PI };
         let current = v.finger_heading();
         // The turn that brings the hand closest to `target` (an absolute heading), comparing the
         // actual rotation rather than headings modulo 2π: the wrist cannot turn all the way round.
         let closest = |target: f64| {
             let rel = wrap_pi(current - target);
-            [base, base - PI, base + PI]
+            [base, base - period, base + period]
                 .into_iter()
                 .min_by(|a, b| (rel + a).abs().total_cmp(&(rel + b).abs()))
                 .unwrap_or(base)
@@ -117,14 +129,16 @@ impl Expert {
                 CLOSE,
             ),
             Phase::Place => {
-                let z = e[2] - (st.pos[2] - (TABLE_TOP_Z + STICK_RADIUS + c.place_clearance));
+                let z = e[2] - (st.pos[2] - (v.geometry.resting_z + c.place_clearance));
                 ([goal[0] + held[0], goal[1] + held[1], z], self.carry_turn(v, s), CLOSE)
             }
             Phase::Release => (e, 0.0, OPEN),
             Phase::Retreat => ([e[0], e[1], TABLE_TOP_Z + c.retreat_height + 0.01], 0.0, OPEN),
         };
         let tilt = v.tilt_correction();
-        let clip = |x: f64| x.clamp(-1.0, 1.0) as f32;
+        let limit =
+            if matches!(phase, Phase::Lift | Phase::Transport | Phase::Place) { c.carry_speed } else { 1.0 };
+        let clip = |x: f64| x.clamp(-limit, limit) as f32;
         Action([
             clip(c.pos_gain * (target[0] - e[0])),
             clip(c.pos_gain * (target[1] - e[1])),

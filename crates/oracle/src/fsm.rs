@@ -5,15 +5,11 @@
 //! depend only on the view and on counters the machine keeps itself (steps in the phase), so the
 //! same machine fed observations instead of privileged state reproduces the expert's labels.
 
-use std::f64::consts::{FRAC_PI_2, PI};
+use std::f64::consts::FRAC_PI_2;
 
-/// Wraps an angle to (−π, π].
-pub fn wrap_pi(a: f64) -> f64 {
-    let r = (a + PI).rem_euclid(2.0 * PI) - PI;
-    if r <= -PI { r + 2.0 * PI } else { r }
-}
+pub use wiresort_sim::rotation::wrap_pi;
 
-use wiresort_sim::mjcf::{STICK_RADIUS, TABLE_TOP_Z};
+use wiresort_sim::mjcf::TABLE_TOP_Z;
 use wiresort_sim::rotation::wrap_half_pi;
 
 use crate::config::OracleConfig;
@@ -114,8 +110,14 @@ impl PhaseMachine {
     /// Finger heading the hand should turn to for grasping stick `s`: across the stick axis, the
     /// representative (modulo π) closest to the heading chosen when this approach began (at
     /// first: closest to the home heading, which keeps the wrist within ±π/2 of home).
+    /// A wire's end has a direction, so the hand may have to turn up to π while carrying it: for
+    /// wires the first reference is the home heading less that turn, so that the hand ends the
+    /// carry near home.
     pub fn grasp_heading(&self, v: &TaskView, s: usize) -> f64 {
-        let reference = self.grasp_ref.or(self.home_heading).unwrap_or_else(|| v.finger_heading());
+        let home = self.home_heading.unwrap_or_else(|| v.finger_heading());
+        let first =
+            if v.geometry.half_turn_symmetric { home } else { home - wrap_pi(v.goal_yaw - v.sticks[s].yaw) };
+        let reference = self.grasp_ref.unwrap_or(first);
         reference + wrap_half_pi(v.sticks[s].yaw + FRAC_PI_2 - reference)
     }
 
@@ -128,7 +130,7 @@ impl PhaseMachine {
         let st = &v.sticks[s];
         let g = &v.goals[s];
         let d = ((st.pos[0] - g[0]).powi(2) + (st.pos[1] - g[1]).powi(2) + (st.pos[2] - g[2]).powi(2)).sqrt();
-        d <= 0.03 && wrap_half_pi(st.yaw - v.goal_yaw).abs() <= 0.1745
+        d <= v.geometry.pos_tol && v.geometry.wrap(st.yaw - v.goal_yaw).abs() <= v.geometry.yaw_tol
     }
 
     fn next_stick(&self, v: &TaskView) -> Option<usize> {
@@ -210,7 +212,7 @@ impl PhaseMachine {
         let st = v.sticks[s];
         let e = v.eef_pos;
         let table = TABLE_TOP_Z;
-        let resting_z = table + STICK_RADIUS;
+        let resting_z = v.geometry.resting_z;
         let next = match self.phase {
             Phase::Approach => {
                 let aligned = dist_xy(&e, &st.pos) < c.align_xy_tol
@@ -224,7 +226,7 @@ impl PhaseMachine {
             }
             Phase::Grasp => {
                 // Closed on the stick (the opening is about its diameter), or waited long enough.
-                let closed = v.gripper_width < 2.0 * STICK_RADIUS + c.grasp_width_margin;
+                let closed = v.gripper_width < v.geometry.diameter + c.grasp_width_margin;
                 let ready = self.steps_in_phase >= c.grasp_steps && closed;
                 (ready || self.steps_in_phase >= c.phase_timeout).then_some(Phase::Lift)
             }
@@ -240,7 +242,7 @@ impl PhaseMachine {
                     Some(Phase::Approach) // dropped on the way
                 } else {
                     let over = dist_xy(&st.pos, &v.goals[s]) < c.place_xy_tol;
-                    let turned = wrap_half_pi(v.goal_yaw - st.yaw).abs() < c.yaw_tol;
+                    let turned = v.geometry.wrap(v.goal_yaw - st.yaw).abs() < c.yaw_tol;
                     (over && turned).then_some(Phase::Place)
                 }
             }

@@ -26,7 +26,7 @@ pub use fsm::{PhaseMachine, StickOrder};
 pub use order::{OrderMode, PlannedEpisode, permutations, plan};
 pub use phase::Phase;
 pub use tracker::{PhaseTracker, context_one_hot};
-pub use view::TaskView;
+pub use view::{ObjectGeometry, TaskView};
 
 /// Version of the expert's behaviour, recorded in datasets; bump when actions change.
 pub const ORACLE_VERSION: &str = "1";

@@ -13,7 +13,7 @@ use crate::config::OracleConfig;
 use crate::error::OracleError;
 use crate::fsm::{PhaseMachine, StickOrder};
 use crate::phase::Phase;
-use crate::view::TaskView;
+use crate::view::{ObjectGeometry, TaskView};
 
 /// Phase and active-stick labels from observations (make a new one per episode).
 #[derive(Debug, Clone)]
@@ -21,20 +21,35 @@ pub struct PhaseTracker {
     fsm: PhaseMachine,
     layout: ObsLayout,
     goal_yaw: f64,
+    geometry: ObjectGeometry,
 }
 
 impl PhaseTracker {
     /// A tracker for observations laid out by `layout`. `order`: `Some` for a known stick order
     /// (fixed-order tasks), `None` to infer the active stick from the motion of the hand.
-    pub fn new(cfg: OracleConfig, layout: ObsLayout, goal_yaw: f64, order: Option<Vec<usize>>) -> Self {
+    /// `geometry`: the objects' shape (see [`ObjectGeometry::of`], or
+    /// [`ObjectGeometry::for_layout`] when only the layout is known).
+    pub fn new(
+        cfg: OracleConfig,
+        layout: ObsLayout,
+        goal_yaw: f64,
+        geometry: ObjectGeometry,
+        order: Option<Vec<usize>>,
+    ) -> Self {
         let n = layout.sticks();
         let order = order.map_or(StickOrder::Infer, StickOrder::Given);
-        Self { fsm: PhaseMachine::new(cfg, order, n), layout, goal_yaw }
+        Self { fsm: PhaseMachine::new(cfg, order, n), layout, goal_yaw, geometry }
+    }
+
+    /// A tracker for the observations of environments configured by `env` (its layout, goal
+    /// heading and objects).
+    pub fn for_env(cfg: OracleConfig, env: &wiresort_env::EnvConfig, order: Option<Vec<usize>>) -> Self {
+        Self::new(cfg, ObsLayout::for_config(env), env.goal_heading(), ObjectGeometry::of(env), order)
     }
 
     /// Labels of the step whose observation is `obs` (call once per step, in order).
     pub fn update(&mut self, obs: &[f32]) -> Result<(Phase, usize), OracleError> {
-        let v = TaskView::from_obs(obs, &self.layout, self.goal_yaw)?;
+        let v = TaskView::from_obs(obs, &self.layout, self.goal_yaw, self.geometry)?;
         Ok(self.fsm.update(&v))
     }
 

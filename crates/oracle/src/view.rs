@@ -2,8 +2,10 @@
 //! simulator state (the oracle) or from an observation vector through the env's index map (the
 //! phase tracker); both carry the same quantities.
 
-use wiresort_env::{ObsLayout, PrivilegedState};
-use wiresort_sim::rotation::{heading_of_x_axis, quat_to_matrix};
+use wiresort_env::cable_layout::GRASP_FROM_TIP;
+use wiresort_env::{EnvConfig, ObsLayout, PrivilegedState, TaskKind};
+use wiresort_sim::mjcf::{STICK_RADIUS, TABLE_TOP_Z};
+use wiresort_sim::rotation::{heading_of_x_axis, quat_to_matrix, wrap_half_pi, wrap_pi};
 
 use crate::error::OracleError;
 
@@ -14,6 +16,71 @@ pub struct StickView {
     pub pos: [f64; 3],
     /// Heading of the stick axis (rad); meaningful modulo π.
     pub yaw: f64,
+}
+
+/// What kind of object the machine handles: its size, symmetry and success tolerances.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObjectGeometry {
+    /// Height of the object's axis when it rests on the table (m).
+    pub resting_z: f64,
+    /// Diameter the fingers close on (m).
+    pub diameter: f64,
+    /// Whether the object looks the same turned by π (a stick); a wire's end has a direction.
+    pub half_turn_symmetric: bool,
+    /// Placed: within this distance of the goal (m) ...
+    pub pos_tol: f64,
+    /// ... and this angle of the goal yaw (rad).
+    pub yaw_tol: f64,
+}
+
+impl ObjectGeometry {
+    /// The objects of the task `config` configures. For wires the "object" is the grasp point
+    /// 2 cm before the free end, heading towards the end, and its goal is that point when the
+    /// end lies in its slot.
+    pub fn of(config: &EnvConfig) -> Self {
+        let (pos_tol, yaw_tol) = config.tolerances();
+        match config.task {
+            TaskKind::Sticks => Self {
+                resting_z: TABLE_TOP_Z + STICK_RADIUS,
+                diameter: 2.0 * STICK_RADIUS,
+                half_turn_symmetric: true,
+                pos_tol,
+                yaw_tol,
+            },
+            TaskKind::Cables => {
+                let r = config.cable_task().material.radius;
+                Self {
+                    resting_z: TABLE_TOP_Z + r,
+                    diameter: 2.0 * r,
+                    half_turn_symmetric: false,
+                    pos_tol,
+                    yaw_tol,
+                }
+            }
+        }
+    }
+
+    /// The objects of the default configuration of the task `layout` observes (sticks, or the
+    /// default wire), for callers that know only the layout (a checkpoint).
+    pub fn for_layout(layout: &ObsLayout) -> Self {
+        let n = layout.sticks().max(1);
+        Self::of(&if layout.is_wires() { EnvConfig::for_cables(n) } else { EnvConfig::for_sticks(n) })
+    }
+
+    /// An angle error wrapped by the object's symmetry: to (−π/2, π/2] or (−π, π].
+    pub fn wrap(&self, a: f64) -> f64 {
+        if self.half_turn_symmetric { wrap_half_pi(a) } else { wrap_pi(a) }
+    }
+}
+
+/// The grasp point and heading of a wire whose end is at `tip` pointing along `dir`, and the
+/// goal of that point when the end lies at `slot` pointing along `slot_dir`.
+fn wire_object(tip: [f64; 3], dir: [f64; 3], slot: [f64; 3], slot_dir: [f64; 3]) -> (StickView, [f64; 3]) {
+    let h = (dir[0] * dir[0] + dir[1] * dir[1]).sqrt().max(1e-9);
+    let (ux, uy) = (dir[0] / h, dir[1] / h);
+    let pos = [tip[0] - GRASP_FROM_TIP * ux, tip[1] - GRASP_FROM_TIP * uy, tip[2]];
+    let goal = [slot[0] - GRASP_FROM_TIP * slot_dir[0], slot[1] - GRASP_FROM_TIP * slot_dir[1], slot[2]];
+    (StickView { pos, yaw: uy.atan2(ux) }, goal)
 }
 
 /// What the phase machine sees at one step.
@@ -31,27 +98,39 @@ pub struct TaskView {
     pub goals: Vec<[f64; 3]>,
     /// Goal yaw of every stick (a task constant).
     pub goal_yaw: f64,
+    /// The kind of object.
+    pub geometry: ObjectGeometry,
 }
 
 impl TaskView {
-    /// From privileged simulator state.
-    pub fn from_privileged(p: &PrivilegedState) -> Self {
+    /// From privileged simulator state of objects shaped as `geometry`.
+    pub fn from_privileged(p: &PrivilegedState, geometry: ObjectGeometry) -> Self {
+        let (sticks, goals) = if p.wires.is_empty() {
+            (
+                p.sticks.iter().map(|s| StickView { pos: s.pos, yaw: heading_of_x_axis(&s.quat) }).collect(),
+                p.goals.iter().map(|g| g.pos).collect(),
+            )
+        } else {
+            p.wires.iter().map(|w| wire_object(w.tip, w.tip_dir, w.slot.pos, w.slot_dir())).unzip()
+        };
         Self {
             eef_pos: p.eef_pos,
             eef_mat: p.eef_mat,
             gripper_width: p.gripper_width,
-            sticks: p
-                .sticks
-                .iter()
-                .map(|s| StickView { pos: s.pos, yaw: heading_of_x_axis(&s.quat) })
-                .collect(),
-            goals: p.goals.iter().map(|g| g.pos).collect(),
+            sticks,
+            goals,
             goal_yaw: p.goal_yaw,
+            geometry,
         }
     }
 
     /// From an observation vector laid out by `layout`; `goal_yaw` is the task constant.
-    pub fn from_obs(obs: &[f32], layout: &ObsLayout, goal_yaw: f64) -> Result<Self, OracleError> {
+    pub fn from_obs(
+        obs: &[f32],
+        layout: &ObsLayout,
+        goal_yaw: f64,
+        geometry: ObjectGeometry,
+    ) -> Result<Self, OracleError> {
         if obs.len() != layout.dim() {
             return Err(OracleError::ObsDim { expected: layout.dim(), got: obs.len() });
         }
@@ -73,6 +152,14 @@ impl TaskView {
         let mut sticks = Vec::with_capacity(n);
         let mut goals = Vec::with_capacity(n);
         for i in 0..n {
+            if layout.is_wires() {
+                let get = |name: &str| field(&format!("wire{i}_{name}")).map(arr3);
+                let (s, g) =
+                    wire_object(get("end_pos")?, get("end_dir")?, get("slot_pos")?, get("slot_dir")?);
+                sticks.push(s);
+                goals.push(g);
+                continue;
+            }
             let q = arr4(field(&format!("stick{i}_quat"))?);
             sticks
                 .push(StickView { pos: arr3(field(&format!("stick{i}_pos"))?), yaw: heading_of_x_axis(&q) });
@@ -85,6 +172,7 @@ impl TaskView {
             sticks,
             goals,
             goal_yaw,
+            geometry,
         })
     }
 

@@ -359,7 +359,7 @@ pub fn train(
     } else {
         std::fs::write(&metrics, "").map_err(io(&metrics))?;
     }
-    let model = wiresort_sim::compile_scene(env_cfg.sticks).map_err(wiresort_env::EnvError::from)?;
+    let model = env_cfg.compile_model().map_err(wiresort_env::EnvError::from)?;
     let mut workers: Vec<Worker> = (0..cfg.envs)
         .map(|i| -> Result<Worker, RlError> {
             let mut w = Worker {

@@ -119,6 +119,30 @@ impl WireMaterial {
         }
     }
 
+    /// PVC-insulated stranded copper hook-up wire, UL 1015 18 AWG (16 × 0.254 mm strands,
+    /// 0.79 mm PVC wall, 2.75 mm outer diameter), the wire task's default (`docs/model.md`):
+    /// sixteen strands bending independently, `16·E_Cu·πd⁴/64` with `E_Cu` = 117 GPa,
+    /// plus the plasticised PVC jacket as a tube with E = 20 MPa; torsion `E·I/(1 + ν)` with
+    /// ν = 0.3; mass of copper (8,960 kg/m³) and PVC (1,400 kg/m³). The thicker jacket is what
+    /// a parallel gripper can pinch off a table: the pads hold it 1.4 mm below its axis.
+    pub fn ul1015_18awg() -> Self {
+        use std::f64::consts::PI;
+        let strands = 16.0;
+        let d: f64 = 0.254e-3;
+        let r_out: f64 = 1.375e-3;
+        let r_core: f64 = 0.585e-3;
+        let copper_area = strands * PI * d * d / 4.0;
+        let jacket_area = PI * (r_out * r_out - r_core * r_core);
+        let ei = strands * 117e9 * PI * d.powi(4) / 64.0 + 20e6 * PI * (r_out.powi(4) - r_core.powi(4)) / 4.0;
+        Self {
+            radius: r_out,
+            bending_stiffness: ei,
+            torsional_stiffness: ei / 1.3,
+            linear_density: copper_area * 8960.0 + jacket_area * 1400.0,
+            friction: 0.5,
+        }
+    }
+
     /// Second moment of area of the contact capsule's section, `πr⁴/4` (m⁴).
     pub fn section_inertia(&self) -> f64 {
         std::f64::consts::PI * self.radius.powi(4) / 4.0
@@ -248,7 +272,7 @@ impl CableSpec {
           <config key="vmax" value="0"/>
         </plugin>
         <joint kind="main" damping="{damping:e}" armature="{armature:e}"/>
-        <geom type="capsule" size="{radius}" density="{density}" friction="{friction} 0.005 0.0001" condim="4" rgba="{r} {g} {b} {a}"/>
+        <geom type="capsule" size="{radius}" density="{density}" friction="{friction} 0.005 0.0001" condim="4" solref="0.004 1" solimp="0.99 0.999 0.0005" solmix="1000" rgba="{r} {g} {b} {a}"/>
       </composite>"#,
             count = self.segments + 1,
             len = self.length,
@@ -270,6 +294,11 @@ impl CableSpec {
 pub struct CableIds {
     bodies: Vec<usize>,
     tip: usize,
+    /// qpos address of every ball joint (4 values each), segment 1 onwards (the first segment is
+    /// fixed to the clamp).
+    joint_qpos: Vec<usize>,
+    /// dof address of every ball joint (3 values each).
+    joint_dof: Vec<usize>,
 }
 
 impl CableIds {
@@ -289,7 +318,43 @@ impl CableIds {
             })
             .collect::<Result<_, _>>()?;
         let tip = find(MjtObjBase::mjOBJ_SITE, "site", format!("{prefix}S_last"))?;
-        Ok(Self { bodies, tip })
+        let (jntadr, qposadr, dofadr) = (model.body_jntadr(), model.jnt_qposadr(), model.jnt_dofadr());
+        let mut joint_qpos = Vec::with_capacity(segments);
+        let mut joint_dof = Vec::with_capacity(segments);
+        for &b in &bodies {
+            let j = jntadr[b];
+            if j >= 0 {
+                joint_qpos.push(qposadr[j as usize] as usize);
+                joint_dof.push(dofadr[j as usize] as usize);
+            }
+        }
+        Ok(Self { bodies, tip, joint_qpos, joint_dof })
+    }
+
+    /// The cable named by `prefix` with however many segments the model gives it, or `None`
+    /// when the model has no such cable.
+    pub fn find(model: &MjModel, prefix: &str) -> Option<Result<Self, SimError>> {
+        model.name_to_id(MjtObjBase::mjOBJ_BODY, &format!("{prefix}B_first"))?;
+        let mut segments = 2;
+        while model.name_to_id(MjtObjBase::mjOBJ_BODY, &format!("{prefix}B_{}", segments - 1)).is_some() {
+            segments += 1;
+        }
+        Some(Self::lookup(model, prefix, segments))
+    }
+
+    /// Number of segments.
+    pub fn segments(&self) -> usize {
+        self.bodies.len()
+    }
+
+    /// qpos addresses of the ball joints (4 values each), from the clamp outwards.
+    pub fn joint_qpos(&self) -> &[usize] {
+        &self.joint_qpos
+    }
+
+    /// dof addresses of the ball joints (3 values each), from the clamp outwards.
+    pub fn joint_dof(&self) -> &[usize] {
+        &self.joint_dof
     }
 
     /// Body ids from the clamped end to the free end.

@@ -42,10 +42,15 @@ impl GripperCommand {
         Self { target: [t[0].clamp(-1.0, 1.0), t[1].clamp(-1.0, 1.0)] }
     }
 
-    /// Servo set-points (m) for the two finger actuators.
+    /// Servo set-points (m) for the two finger actuators of robosuite's control ranges.
     pub fn ctrl(&self) -> [f64; 2] {
+        self.ctrl_in(FINGER_CTRL_RANGE)
+    }
+
+    /// Servo set-points (m) for finger actuators whose control ranges are `ranges`.
+    pub fn ctrl_in(&self, ranges: [[f64; 2]; 2]) -> [f64; 2] {
         let map = |t: f64, [lo, hi]: [f64; 2]| 0.5 * (lo + hi) + 0.5 * (hi - lo) * t;
-        [map(self.target[0], FINGER_CTRL_RANGE[0]), map(self.target[1], FINGER_CTRL_RANGE[1])]
+        [map(self.target[0], ranges[0]), map(self.target[1], ranges[1])]
     }
 }
 

@@ -4,6 +4,7 @@
 //! Nothing here knows about tasks, rewards or observations; that is the `wiresort-env` crate.
 
 pub mod cable;
+pub mod cable_scene;
 pub mod error;
 pub mod gripper;
 pub mod mjcf;

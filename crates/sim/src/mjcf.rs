@@ -47,6 +47,25 @@ pub struct SceneSpec {
     pub sticks: usize,
 }
 
+/// How far past fully closed (m) the finger servos of the wire scene aim. robosuite's Panda
+/// servo (kp 1000) aims at 0 when closed, so on a 2.75 mm wire it squeezes with only
+/// `kp·q` ≈ 1.4 N per finger; aiming 8 mm past closed squeezes with about 9 N, a gentle grasp
+/// for a real Franka Hand (70 N continuous), and the wire stays between the pads while carried.
+pub const WIRE_SQUEEZE: f64 = 0.008;
+
+/// Collision shape of the fingers below the pads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fingertips {
+    /// Boxes fitted to the finger meshes' bounding boxes: they reach 9.3 mm below the grip site,
+    /// 4.9 mm further than the pads (the stick task, whose 15 mm sticks stand taller than that).
+    BoundingBox,
+    /// Boxes that end where the pads end, 4.4 mm below the grip site, as on the real fingertip
+    /// whose rubber pad covers its lower end: with bounding boxes a wire lying on the table
+    /// cannot be reached by the pads (the wire task, whose servos also squeeze past closed by
+    /// [`WIRE_SQUEEZE`]).
+    PadLevel,
+}
+
 /// Name of stick `i`'s body (its free joint is `stick{i}_joint`, its geom `stick{i}`).
 pub fn stick_body(i: usize) -> String {
     format!("stick{i}")
@@ -59,13 +78,7 @@ pub fn goal_body(i: usize) -> String {
 
 /// Returns the MJCF document for `spec`.
 pub fn scene_xml(spec: SceneSpec) -> String {
-    let mut x = String::with_capacity(16 * 1024);
-    x.push_str(HEADER);
-    x.push_str(ARM_HEAD);
-    for finger in 1..=2 {
-        push_finger(&mut x, finger);
-    }
-    x.push_str(ARM_TAIL);
+    let mut x = String::with_capacity(4 * 1024);
     for i in 0..spec.sticks {
         let [r, g, b] = STICK_COLOURS[i % MAX_STICKS];
         let half = STICK_LENGTH / 2.0 - STICK_RADIUS;
@@ -88,22 +101,62 @@ pub fn scene_xml(spec: SceneSpec) -> String {
             z = TABLE_TOP_Z + STICK_RADIUS,
         );
     }
-    x.push_str(FOOTER);
+    compose(Fingertips::BoundingBox, &x, "")
+}
+
+/// The MJCF document of table, arm and gripper with `fingertips`, `bodies` (MJCF elements)
+/// appended to the world body and `extension` (an `<extension>` element or nothing) declared.
+pub fn compose(fingertips: Fingertips, bodies: &str, extension: &str) -> String {
+    let mut x = String::with_capacity(16 * 1024 + bodies.len());
+    x.push_str(HEADER);
+    x.push_str(ARM_HEAD);
+    for finger in 1..=2 {
+        push_finger(&mut x, finger, fingertips);
+    }
+    x.push_str(ARM_TAIL);
+    x.push_str(bodies);
+    match fingertips {
+        Fingertips::BoundingBox => x.push_str(FOOTER),
+        Fingertips::PadLevel => x.push_str(
+            &FOOTER
+                .replace(
+                    r#"ctrlrange="0 0.04" forcerange"#,
+                    &format!(r#"ctrlrange="-{WIRE_SQUEEZE} 0.04" forcerange"#),
+                )
+                .replace(
+                    r#"ctrlrange="-0.04 0" forcerange"#,
+                    &format!(r#"ctrlrange="-0.04 {WIRE_SQUEEZE}" forcerange"#),
+                ),
+        ),
+    }
+    if !extension.is_empty() {
+        x = x.replacen(
+            "<mujoco model=\"wiresort\">",
+            &format!("<mujoco model=\"wiresort\">\n  {extension}"),
+            1,
+        );
+    }
     x
 }
 
 /// One finger: finger 1 (`leftfinger`) slides on [0, 0.04] along +y of its frame, finger 2
 /// (`rightfinger`) mirrors it on [−0.04, 0].
-fn push_finger(x: &mut String, finger: usize) {
+fn push_finger(x: &mut String, finger: usize, tips: Fingertips) {
     let (body, range, s) =
         if finger == 1 { ("leftfinger", "0 0.04", 1.0) } else { ("rightfinger", "-0.04 0", -1.0) };
+    // The box spans z ∈ [0.00013, end] of the finger frame; the pads end at 0.049.
+    let end = match tips {
+        Fingertips::BoundingBox => 0.05385,
+        Fingertips::PadLevel => 0.049,
+    };
+    let (box_z, box_h) = ((end + 0.00013) / 2.0, (end - 0.00013) / 2.0);
     let _ = write!(
         x,
         r#"
                           <body name="{body}" pos="0 0 0.0524" quat="0.707107 0 0 0.707107">
                             <inertial pos="0 0 0.05" mass="0.1" diaginertia="0.01 0.01 0.005"/>
                             <joint name="finger_joint{finger}" type="slide" axis="0 1 0" range="{range}" armature="1" damping="100" frictionloss="1"/>
-                            <geom name="finger{finger}_collision" type="box" pos="0 {box_y} 0.02699" size="0.01049 0.0117 0.02686"
+                            <geom name="finger{finger}_collision" type="box" pos="0 {box_y} {box_z:.5}" size="0.01049 0.0117 {box_h:.5}"
                                   contype="0" condim="4" rgba="0.5 0.5 0.5 1"/>
                             <body name="finger_joint{finger}_tip" pos="0 {tip_y} 0.056">
                               <inertial pos="0 0 0" quat="0 0 0 1" mass="0.01" diaginertia="0.01 0.01 0.01"/>

@@ -11,6 +11,8 @@ use mujoco_rs::mujoco_c::{mj_fullM, mj_jacSite};
 use mujoco_rs::prelude::{MjData, MjModel, MjtObjBase};
 use nalgebra::Vector3;
 
+use crate::cable::CableIds;
+use crate::cable_scene::wire_prefix;
 use crate::error::{Divergence, SimError};
 use crate::gripper::{FINGER_INIT_QPOS, GripperCommand};
 use crate::mjcf::{self, MAX_STICKS, SceneSpec};
@@ -74,6 +76,10 @@ struct Ids {
     stick_dof: Vec<usize>,
     /// mocap index of each goal marker.
     goal_mocap: Vec<usize>,
+    /// The cables `wire0_`, `wire1_`, ... (none in the stick scene).
+    cables: Vec<CableIds>,
+    /// Control ranges of the two finger servos (m), as compiled.
+    finger_ctrl_range: [[f64; 2]; 2],
 }
 
 impl Ids {
@@ -110,6 +116,15 @@ impl Ids {
             };
             stick_qpos.push(qposadr[j] as usize);
             stick_dof.push(dofadr[j] as usize);
+        }
+        let mut cables = Vec::new();
+        for i in 0..MAX_STICKS {
+            match CableIds::find(model, &wire_prefix(i)) {
+                Some(ids) => cables.push(ids?),
+                None => break,
+            }
+        }
+        for i in 0..stick_qpos.len().max(cables.len()) {
             let g = id(MjtObjBase::mjOBJ_BODY, "body", &mjcf::goal_body(i))?;
             goal_mocap.push(mocapid[g] as usize);
         }
@@ -124,6 +139,12 @@ impl Ids {
             stick_qpos,
             stick_dof,
             goal_mocap,
+            cables,
+            finger_ctrl_range: {
+                let r = model.actuator_ctrlrange();
+                let a = |name: &str| id(MjtObjBase::mjOBJ_ACTUATOR, "actuator", name);
+                [r[a("gripper_finger_joint1")?], r[a("gripper_finger_joint2")?]]
+            },
         })
     }
 }
@@ -214,7 +235,7 @@ impl Physics {
     /// `grip` = gripper command (+1 closes). Runs [`SUBSTEPS`] physics steps.
     pub fn control_step(&mut self, arm: &[f64; 6], grip: f64) -> Result<(), Divergence> {
         self.gripper.apply(grip);
-        let finger_ctrl = self.gripper.ctrl();
+        let finger_ctrl = self.gripper.ctrl_in(self.ids.finger_ctrl_range);
         for sub in 0..SUBSTEPS {
             self.data.step1();
             let state = self.arm_state();
@@ -354,6 +375,54 @@ impl Physics {
     pub fn goal_pose(&self, i: usize) -> Pose {
         let m = self.ids.goal_mocap[i];
         Pose { pos: self.data.mocap_pos()[m], quat: self.data.mocap_quat()[m] }
+    }
+
+    /// Number of cables in the scene.
+    pub fn cables(&self) -> usize {
+        self.ids.cables.len()
+    }
+
+    /// Handles of cable `i`.
+    pub fn cable(&self, i: usize) -> &CableIds {
+        &self.ids.cables[i]
+    }
+
+    /// Cable `i` as `segments + 1` points from the clamp to the free tip (m).
+    pub fn cable_polyline(&self, i: usize) -> Vec<[f64; 3]> {
+        self.ids.cables[i].polyline(&self.data)
+    }
+
+    /// Largest joint angular speed of cable `i` (rad/s): 0 when the wire is at rest (its first
+    /// segment is fixed to the clamp, so every motion shows in its joints).
+    pub fn cable_joint_speed(&self, i: usize) -> f64 {
+        let qvel = self.data.qvel();
+        self.ids.cables[i]
+            .joint_dof()
+            .iter()
+            .map(|&adr| (qvel[adr].powi(2) + qvel[adr + 1].powi(2) + qvel[adr + 2].powi(2)).sqrt())
+            .fold(0.0, f64::max)
+    }
+
+    /// Sets the ball-joint rotations of cable `i` (`[w, x, y, z]` per joint, from the clamp
+    /// outwards; missing entries keep their value), zeroes its velocities and runs `mj_forward`.
+    pub fn set_cable_joints(&mut self, i: usize, quats: &[[f64; 4]]) {
+        let ids = &self.ids.cables[i];
+        {
+            let qpos = self.data.qpos_mut();
+            for (q, &adr) in quats.iter().zip(ids.joint_qpos()) {
+                qpos[adr..adr + 4].copy_from_slice(q);
+            }
+        }
+        let qvel = self.data.qvel_mut();
+        for &adr in ids.joint_dof() {
+            qvel[adr..adr + 3].fill(0.0);
+        }
+        self.data.forward();
+    }
+
+    /// Deepest penetration between any two geoms in the current contacts (m, ≥ 0).
+    pub fn max_penetration(&self) -> f64 {
+        self.data.contact().iter().map(|c| -c.dist).fold(0.0, f64::max)
     }
 
     /// Length of [`Physics::state`]'s vector.

@@ -51,6 +51,13 @@ pub fn heading_of_x_axis(q: &[f64; 4]) -> f64 {
     m[(1, 0)].atan2(m[(0, 0)])
 }
 
+/// Wraps an angle to (−π, π]: the error of a direction (a wire's end).
+pub fn wrap_pi(a: f64) -> f64 {
+    let pi = std::f64::consts::PI;
+    let r = (a + pi).rem_euclid(2.0 * pi) - pi;
+    if r <= -pi { r + 2.0 * pi } else { r }
+}
+
 /// Wraps an angle to (−π/2, π/2]: the error of a direction with 180° symmetry (a stick's axis).
 pub fn wrap_half_pi(a: f64) -> f64 {
     let pi = std::f64::consts::PI;

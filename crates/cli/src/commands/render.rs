@@ -105,7 +105,7 @@ pub fn render(
     force: bool,
 ) -> Result<Vec<Rendered>> {
     use wiresort_env::{Action, EnvConfig, ObsLayout, WireSortEnv};
-    use wiresort_oracle::{Expert, OracleConfig};
+    use wiresort_oracle::Expert;
     use wiresort_policy::Policy;
     let a = view;
     let sticks = match source {
@@ -140,7 +140,7 @@ pub fn render(
                 p.reset(wiresort_env::rng::derive_seed(seed, "policy_noise", &[]));
                 None
             }
-            None => Some(Expert::new(OracleConfig::default(), orders[ep % orders.len()].clone())),
+            None => Some(Expert::for_env(orders[ep % orders.len()].clone(), env.config())),
         };
         let mut frames = vec![renderer.frame(env.physics_mut())?];
         let mut t = 0usize;

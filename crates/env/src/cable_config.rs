@@ -1,0 +1,227 @@
+//! The wire task's typed configuration (`task = "cables"`): the wire, the bundle, the comb, the
+//! random layout and the success tolerances.
+
+use serde::{Deserialize, Serialize};
+use wiresort_sim::cable::{CableSpec, WireMaterial};
+use wiresort_sim::cable_scene::CableScene;
+use wiresort_sim::mjcf::TABLE_HALF;
+
+use crate::error::ConfigError;
+
+/// Which task an environment simulates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum TaskKind {
+    /// Rigid sticks to goal poses (the reference study's task).
+    #[default]
+    Sticks,
+    /// Deformable wires from a clamped bundle into the slots of a comb.
+    Cables,
+}
+
+impl TaskKind {
+    /// Lower-case name (`sticks`, `cables`).
+    pub fn name(self) -> &'static str {
+        match self {
+            TaskKind::Sticks => "sticks",
+            TaskKind::Cables => "cables",
+        }
+    }
+
+    /// Whether this is the stick task (configs leave the default out of their JSON).
+    pub fn is_sticks(&self) -> bool {
+        *self == TaskKind::Sticks
+    }
+}
+
+/// Configuration of the wire task.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CableTaskConfig {
+    /// The wire's material (default: UL 1015 18 AWG PVC hook-up wire, `docs/model.md`).
+    pub material: WireMaterial,
+    /// Free length of every wire, clamp to tip (m).
+    pub length: f64,
+    /// Capsule segments per wire (the convergence study in `docs/model.md` chose the default).
+    pub segments: usize,
+    /// Joint damping of the cable (N·m·s/rad).
+    pub damping: f64,
+    /// Joint armature of the cable (kg·m²).
+    pub armature: f64,
+    /// World xy where the middle wire leaves the clamp (m); wires leave along +x.
+    pub clamp_xy: [f64; 2],
+    /// Distance between neighbouring wires at the clamp (m).
+    pub exit_spacing: f64,
+    /// World x of the comb's slots: where the free ends must lie (m).
+    pub slot_x: f64,
+    /// Distance between neighbouring slots along y (m), slot 0 on the −y side.
+    pub slot_spacing: f64,
+    /// Direction every free end must point in its slot (rad, heading in the table plane).
+    pub slot_yaw: f64,
+    /// Keypoints per wire in the observation (evenly spaced by arc length, the tip last).
+    pub keypoints: usize,
+    /// Range of each wire's total turn from clamp to tip at reset (rad, either sign).
+    pub turn: [f64; 2],
+    /// Fraction of N ≥ 2 resets drawn with at least one crossing.
+    pub crossing_fraction: f64,
+    /// Control steps the layout settles under gravity at reset (the arm holds still).
+    pub settle_steps: usize,
+    /// A wire's end is in its slot when within this distance of the slot (m) ...
+    pub end_pos_tol: f64,
+    /// ... and its direction within this angle of the slot's (rad).
+    pub end_dir_tol: f64,
+    /// Wires are separated when no two cross within this arc length of their tips (m).
+    pub separation_length: f64,
+}
+
+impl Default for CableTaskConfig {
+    fn default() -> Self {
+        Self {
+            material: WireMaterial::ul1015_18awg(),
+            length: 0.35,
+            segments: 14,
+            damping: CableSpec::DAMPING,
+            armature: CableSpec::ARMATURE,
+            clamp_xy: [-0.16, 0.0],
+            exit_spacing: 0.012,
+            slot_x: 0.10,
+            slot_spacing: 0.05,
+            slot_yaw: 0.0,
+            keypoints: 8,
+            turn: [1.0, 2.0],
+            crossing_fraction: 0.6,
+            settle_steps: 20,
+            end_pos_tol: 0.015,
+            end_dir_tol: 15f64.to_radians(),
+            separation_length: 0.08,
+        }
+    }
+}
+
+impl CableTaskConfig {
+    /// The cable every wire is made of.
+    pub fn cable(&self) -> CableSpec {
+        CableSpec {
+            material: self.material,
+            length: self.length,
+            segments: self.segments,
+            damping: self.damping,
+            armature: self.armature,
+        }
+    }
+
+    /// The scene with `wires` wires.
+    pub fn scene(&self, wires: usize) -> CableScene {
+        CableScene { wires, cable: self.cable(), clamp_xy: self.clamp_xy, exit_spacing: self.exit_spacing }
+    }
+
+    /// World xy of slot `i` of `n`.
+    pub fn slot_xy(&self, i: usize, n: usize) -> [f64; 2] {
+        [self.slot_x, self.clamp_xy[1] + (i as f64 - (n as f64 - 1.0) / 2.0) * self.slot_spacing]
+    }
+
+    /// Checks every value for `wires` wires; the error names the field (prefixed `cables.`).
+    pub fn validate(&self, wires: usize) -> Result<(), ConfigError> {
+        let bad = |field: &str, reason: String| {
+            Err(ConfigError::Invalid { field: format!("cables.{field}"), reason })
+        };
+        let m = &self.material;
+        for (name, v) in [
+            ("material.radius", m.radius),
+            ("material.bending_stiffness", m.bending_stiffness),
+            ("material.torsional_stiffness", m.torsional_stiffness),
+            ("material.linear_density", m.linear_density),
+            ("material.friction", m.friction),
+            ("length", self.length),
+            ("damping", self.damping),
+            ("exit_spacing", self.exit_spacing),
+            ("slot_spacing", self.slot_spacing),
+            ("end_pos_tol", self.end_pos_tol),
+            ("end_dir_tol", self.end_dir_tol),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(name, format!("{v} must be a positive number"));
+            }
+        }
+        if !(self.armature.is_finite() && self.armature >= 0.0) {
+            return bad("armature", format!("{} must be a non-negative number", self.armature));
+        }
+        if !(0.0005..=0.005).contains(&m.radius) {
+            return bad("material.radius", format!("{} m is not a wire radius (0.5–5 mm)", m.radius));
+        }
+        if !(0.1..=0.6).contains(&self.length) {
+            return bad("length", format!("{} m is outside 0.1–0.6 m", self.length));
+        }
+        if !(4..=80).contains(&self.segments) {
+            return bad("segments", format!("{} is not in 4..=80", self.segments));
+        }
+        if self.segment_length() < 4.0 * m.radius {
+            return bad(
+                "segments",
+                format!(
+                    "{} segments make {:.1} mm segments, shorter than twice the wire's diameter",
+                    self.segments,
+                    1e3 * self.segment_length()
+                ),
+            );
+        }
+        if self.exit_spacing < 2.0 * m.radius + 0.001 {
+            return bad(
+                "exit_spacing",
+                format!("{} m leaves the wires touching at the clamp", self.exit_spacing),
+            );
+        }
+        if !(1..=32).contains(&self.keypoints) {
+            return bad("keypoints", format!("{} is not in 1..=32", self.keypoints));
+        }
+        if !(self.turn[0].is_finite()
+            && self.turn[1].is_finite()
+            && 0.0 <= self.turn[0]
+            && self.turn[0] <= self.turn[1]
+            && self.turn[1] <= 3.0)
+        {
+            return bad("turn", format!("{:?} is not a range [lo, hi] within [0, 3] rad", self.turn));
+        }
+        if !(0.0..=1.0).contains(&self.crossing_fraction) {
+            return bad("crossing_fraction", format!("{} is not in [0, 1]", self.crossing_fraction));
+        }
+        if !(self.separation_length.is_finite() && self.separation_length >= 0.0) {
+            return bad(
+                "separation_length",
+                format!("{} must be a non-negative number", self.separation_length),
+            );
+        }
+        for (name, v) in
+            [("clamp_xy", self.clamp_xy[0]), ("clamp_xy", self.clamp_xy[1]), ("slot_x", self.slot_x)]
+        {
+            if !(v.is_finite() && v.abs() < TABLE_HALF - 0.05) {
+                return bad(name, format!("{v} m is not on the table (within ±{:.2} m)", TABLE_HALF - 0.05));
+            }
+        }
+        // Every slot within reach of its wire with slack: a wire pulled taut makes the
+        // inextensible chain fight the hand.
+        for i in 0..wires {
+            let exit = self.scene(wires).exit(i).offset;
+            let [sx, sy] = self.slot_xy(i, wires);
+            if sy.abs() > TABLE_HALF - 0.05 {
+                return bad("slot_spacing", format!("slot {i} at y = {sy:.3} m is off the table"));
+            }
+            let d = ((sx - exit[0]).powi(2) + (sy - exit[1]).powi(2)).sqrt();
+            if d > 0.85 * self.length {
+                return bad(
+                    "slot_x",
+                    format!(
+                        "slot {i} is {d:.3} m from its clamp exit: more than 85 % of the {:.3} m wire (it would be pulled taut)",
+                        self.length
+                    ),
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// Segment length (m).
+    pub fn segment_length(&self) -> f64 {
+        self.length / self.segments as f64
+    }
+}

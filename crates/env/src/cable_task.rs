@@ -1,0 +1,113 @@
+//! The wire task's state, errors and success, as functions of the simulated wires.
+
+use wiresort_sim::rotation::{heading_of_x_axis, wrap_pi};
+use wiresort_sim::{Physics, Pose};
+
+use crate::cable_config::CableTaskConfig;
+use crate::cable_layout::{GRASP_FROM_TIP, grasp_point};
+use crate::task::StickError;
+use crate::wire_geometry::{Point, arc_lengths, crossings, resample};
+
+/// One wire as the expert and the observation see it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WireState {
+    /// Centre line from the clamp to the tip (`segments + 1` points, m).
+    pub polyline: Vec<Point>,
+    /// The free end (m).
+    pub tip: Point,
+    /// Unit direction the free end points (its last segment).
+    pub tip_dir: Point,
+    /// The point `GRASP_FROM_TIP` before the tip (m).
+    pub grasp: Point,
+    /// Heading of the wire at the grasp point, towards the tip (rad).
+    pub grasp_heading: f64,
+    /// The slot: where the end must lie, and the way it must point (`quat` a yaw).
+    pub slot: Pose,
+    /// Largest joint angular speed (rad/s).
+    pub speed: f64,
+}
+
+impl WireState {
+    /// Reads wire `i` from `physics`.
+    pub fn read(physics: &Physics, i: usize, config: &CableTaskConfig) -> Self {
+        let polyline = physics.cable_polyline(i);
+        let n = polyline.len();
+        let tip = polyline[n - 1];
+        let prev = polyline[n - 2];
+        let d = [tip[0] - prev[0], tip[1] - prev[1], tip[2] - prev[2]];
+        let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt().max(1e-12);
+        let tip_dir = [d[0] / len, d[1] / len, d[2] / len];
+        let grasp = grasp_point(&polyline, config.length);
+        // The heading at the grasp point: the segment it lies on.
+        let l = config.length / (n - 1) as f64;
+        let j = (((n - 1) as f64 - GRASP_FROM_TIP / l).floor().max(0.0) as usize).min(n - 2);
+        let (a, b) = (polyline[j], polyline[j + 1]);
+        let grasp_heading = (b[1] - a[1]).atan2(b[0] - a[0]);
+        Self {
+            polyline,
+            tip,
+            tip_dir,
+            grasp,
+            grasp_heading,
+            slot: physics.goal_pose(i),
+            speed: physics.cable_joint_speed(i),
+        }
+    }
+
+    /// Heading of the free end in the table plane (rad).
+    pub fn tip_heading(&self) -> f64 {
+        self.tip_dir[1].atan2(self.tip_dir[0])
+    }
+
+    /// Distance of the end from its slot and its direction error (rad, in [0, π]).
+    pub fn error(&self) -> StickError {
+        let s = &self.slot.pos;
+        let pos =
+            ((self.tip[0] - s[0]).powi(2) + (self.tip[1] - s[1]).powi(2) + (self.tip[2] - s[2]).powi(2))
+                .sqrt();
+        let yaw = wrap_pi(self.tip_heading() - heading_of_x_axis(&self.slot.quat)).abs();
+        StickError { pos, yaw }
+    }
+
+    /// `k` keypoints evenly spaced by arc length after the clamp, the tip last.
+    pub fn keypoints(&self, k: usize) -> Vec<Point> {
+        // resample(k + 1) includes the clamp end, which never moves: drop it.
+        resample(&self.polyline, k + 1).into_iter().skip(1).collect()
+    }
+
+    /// Slot direction as a unit vector.
+    pub fn slot_dir(&self) -> Point {
+        let h = heading_of_x_axis(&self.slot.quat);
+        [h.cos(), h.sin(), 0.0]
+    }
+}
+
+/// Whether no two wires cross within `length` (m) of either tip (the ends are separated).
+pub fn separated(wires: &[WireState], length: f64) -> bool {
+    let totals: Vec<f64> =
+        wires.iter().map(|w| arc_lengths(&w.polyline).last().copied().unwrap_or(0.0)).collect();
+    (0..wires.len()).all(|a| {
+        (a + 1..wires.len()).all(|b| {
+            crossings(&wires[a].polyline, &wires[b].polyline)
+                .iter()
+                .all(|c| c.s_a < totals[a] - length && c.s_b < totals[b] - length)
+        })
+    })
+}
+
+/// For every ordered pair `(a, b)` where wire `a` lies on top of wire `b` at a crossing: `a`
+/// must be moved before `b` (pulling `b` would drag `a`).
+pub fn on_top_pairs(wires: &[WireState]) -> Vec<(usize, usize)> {
+    let mut pairs = Vec::new();
+    for a in 0..wires.len() {
+        for b in a + 1..wires.len() {
+            for c in crossings(&wires[a].polyline, &wires[b].polyline) {
+                let p = if c.a_on_top { (a, b) } else { (b, a) };
+                if !pairs.contains(&p) {
+                    pairs.push(p);
+                }
+            }
+        }
+    }
+    pairs
+}
