@@ -118,11 +118,34 @@ enum BenchCommand {
     Rl(commands::bench::BenchRlArgs),
 }
 
+/// The task to simulate.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TaskArg {
+    /// Rigid sticks to goal poses (the reference study's task).
+    Sticks,
+    /// Deformable wires from a clamped bundle into the slots of a comb.
+    Cables,
+}
+
+impl From<TaskArg> for wiresort_env::TaskKind {
+    fn from(t: TaskArg) -> Self {
+        match t {
+            TaskArg::Sticks => wiresort_env::TaskKind::Sticks,
+            TaskArg::Cables => wiresort_env::TaskKind::Cables,
+        }
+    }
+}
+
 /// Options that select the task configuration (shared by the commands that build an env).
 #[derive(Args, Debug, Clone)]
 pub struct TaskArgs {
-    /// Number of sticks (1..=8). Overrides the config file's value.
-    #[arg(long)]
+    /// The task: `sticks` (default) or `cables` (wires; its defaults: docs/environment.md). With
+    /// --config, the file's `task` must agree.
+    #[arg(long, value_enum)]
+    pub task: Option<TaskArg>,
+    /// Number of objects (sticks, or wires with --task cables; 1..=8). Overrides the config
+    /// file's value.
+    #[arg(long, visible_alias = "wires")]
     pub sticks: Option<usize>,
     /// Task configuration as JSON (fields of `EnvConfig`; unknown keys are errors).
     #[arg(long, value_name = "FILE")]
@@ -138,12 +161,29 @@ impl TaskArgs {
                     .with_context(|| format!("cannot read config {}", path.display()))?;
                 EnvConfig::from_json(&text).with_context(|| format!("invalid config {}", path.display()))?
             }
-            None => EnvConfig::default(),
+            None => match self.task.map(wiresort_env::TaskKind::from) {
+                Some(wiresort_env::TaskKind::Cables) => EnvConfig::for_cables(self.sticks.unwrap_or(1)),
+                _ => EnvConfig::default(),
+            },
         };
+        if let Some(t) = self.task.map(wiresort_env::TaskKind::from)
+            && t != cfg.task
+        {
+            anyhow::bail!(
+                "--task {} contradicts the config file's task `{}`; leave --task out or edit the file",
+                t.name(),
+                cfg.task.name()
+            );
+        }
         if let Some(n) = self.sticks {
+            let default_horizon = EnvConfig::cable_horizon(cfg.sticks);
             cfg.sticks = n;
             cfg.init_regions = None;
             cfg.goal_regions = None;
+            // The wire task's horizon scales with N unless a config file set its own.
+            if cfg.task == wiresort_env::TaskKind::Cables && cfg.horizon == default_horizon {
+                cfg.horizon = EnvConfig::cable_horizon(n);
+            }
         }
         cfg.validate()?;
         Ok(cfg)

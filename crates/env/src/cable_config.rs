@@ -52,8 +52,11 @@ pub struct CableTaskConfig {
     pub clamp_xy: [f64; 2],
     /// Distance between neighbouring wires at the clamp (m).
     pub exit_spacing: f64,
-    /// World x of the comb's slots: where the free ends must lie (m).
-    pub slot_x: f64,
+    /// How far each slot lies from its wire's clamp exit, as a fraction of the wire's length
+    /// (straight-line distance). The default 0.985 leaves 5 mm of slack, nearly where the
+    /// relaxed, straight wire ends: an elastic wire bowed into a slot nearer its clamp springs
+    /// back out of it when released (measured: 2–3 cm at 0.95).
+    pub slot_reach: f64,
     /// Distance between neighbouring slots along y (m), slot 0 on the −y side.
     pub slot_spacing: f64,
     /// Direction every free end must point in its slot (rad, heading in the table plane).
@@ -82,10 +85,10 @@ impl Default for CableTaskConfig {
             segments: 14,
             damping: CableSpec::DAMPING,
             armature: CableSpec::ARMATURE,
-            clamp_xy: [-0.16, 0.0],
+            clamp_xy: [-0.24, 0.0],
             exit_spacing: 0.012,
-            slot_x: 0.10,
-            slot_spacing: 0.05,
+            slot_reach: 0.985,
+            slot_spacing: 0.03,
             slot_yaw: 0.0,
             keypoints: 8,
             turn: [1.0, 2.0],
@@ -115,9 +118,14 @@ impl CableTaskConfig {
         CableScene { wires, cable: self.cable(), clamp_xy: self.clamp_xy, exit_spacing: self.exit_spacing }
     }
 
-    /// World xy of slot `i` of `n`.
+    /// World xy of slot `i` of `n`: `slot_spacing` apart along y (slot 0 on −y), at
+    /// `slot_reach` of the length from the wire's clamp exit.
     pub fn slot_xy(&self, i: usize, n: usize) -> [f64; 2] {
-        [self.slot_x, self.clamp_xy[1] + (i as f64 - (n as f64 - 1.0) / 2.0) * self.slot_spacing]
+        let y = self.clamp_xy[1] + (i as f64 - (n as f64 - 1.0) / 2.0) * self.slot_spacing;
+        let exit = self.scene(n).exit(i).offset;
+        let reach = self.slot_reach * self.length;
+        let dy = (y - exit[1]).abs().min(reach);
+        [exit[0] + (reach * reach - dy * dy).sqrt(), y]
     }
 
     /// Checks every value for `wires` wires; the error names the field (prefixed `cables.`).
@@ -191,30 +199,21 @@ impl CableTaskConfig {
                 format!("{} must be a non-negative number", self.separation_length),
             );
         }
-        for (name, v) in
-            [("clamp_xy", self.clamp_xy[0]), ("clamp_xy", self.clamp_xy[1]), ("slot_x", self.slot_x)]
-        {
+        if !(0.5..=0.99).contains(&self.slot_reach) {
+            return bad(
+                "slot_reach",
+                format!("{} is not in [0.5, 0.99] (nearer 1 the wire is pulled taut)", self.slot_reach),
+            );
+        }
+        for v in self.clamp_xy {
             if !(v.is_finite() && v.abs() < TABLE_HALF - 0.05) {
-                return bad(name, format!("{v} m is not on the table (within ±{:.2} m)", TABLE_HALF - 0.05));
+                return bad("clamp_xy", format!("{v} m is not on the table (within ±{:.2} m)", TABLE_HALF - 0.05));
             }
         }
-        // Every slot within reach of its wire with slack: a wire pulled taut makes the
-        // inextensible chain fight the hand.
         for i in 0..wires {
-            let exit = self.scene(wires).exit(i).offset;
             let [sx, sy] = self.slot_xy(i, wires);
-            if sy.abs() > TABLE_HALF - 0.05 {
-                return bad("slot_spacing", format!("slot {i} at y = {sy:.3} m is off the table"));
-            }
-            let d = ((sx - exit[0]).powi(2) + (sy - exit[1]).powi(2)).sqrt();
-            if d > 0.85 * self.length {
-                return bad(
-                    "slot_x",
-                    format!(
-                        "slot {i} is {d:.3} m from its clamp exit: more than 85 % of the {:.3} m wire (it would be pulled taut)",
-                        self.length
-                    ),
-                );
+            if sx.abs() > TABLE_HALF - 0.05 || sy.abs() > TABLE_HALF - 0.05 {
+                return bad("slot_spacing", format!("slot {i} at ({sx:.3}, {sy:.3}) m is off the table"));
             }
         }
         Ok(())

@@ -1,5 +1,6 @@
 //! Running the expert for one episode and recording everything a dataset stores.
 
+use wiresort_env::cable_task::on_top_pairs;
 use wiresort_env::{Action, WireSortEnv};
 
 use crate::config::OracleConfig;
@@ -82,6 +83,20 @@ impl Episode {
     }
 }
 
+/// The order closest to `planned` in which every `(a, b)` of `before` has `a` ahead of `b`: at
+/// each place, the first object of `planned` that nothing left unplaced must precede (when the
+/// constraints form a cycle, as for wires braided over and under each other, the planned one).
+pub fn physical_order(planned: &[usize], before: &[(usize, usize)]) -> Vec<usize> {
+    let mut left: Vec<usize> = planned.to_vec();
+    let mut out = Vec::with_capacity(left.len());
+    while !left.is_empty() {
+        let free = |o: usize| !before.iter().any(|&(a, b)| b == o && a != o && left.contains(&a));
+        let pick = left.iter().position(|&o| free(o)).unwrap_or(0);
+        out.push(left.remove(pick));
+    }
+    out
+}
+
 /// Runs the expert from `plan`'s reset until the episode ends (success, horizon or divergence).
 pub fn run_expert(
     env: &mut WireSortEnv,
@@ -94,11 +109,15 @@ pub fn run_expert(
     if sorted != (0..n).collect::<Vec<_>>() {
         return Err(OracleError::BadOrder { order: plan.order.clone(), sticks: n });
     }
-    let mut expert = Expert::new(cfg.clone(), plan.order.clone(), ObjectGeometry::of(env.config()));
+    let first_obs = env.reset(plan.seed)?;
+    // Wires: a wire lying on another must be moved first (pulling the lower one would drag it);
+    // the planned order is kept wherever the layout allows it.
+    let order = physical_order(&plan.order, &on_top_pairs(&env.wires()));
+    let mut expert = Expert::new(cfg.clone(), order.clone(), ObjectGeometry::of(env.config()));
     let mut ep = Episode {
         seed: plan.seed,
-        order: plan.order.clone(),
-        obs: vec![env.reset(plan.seed)?],
+        order,
+        obs: vec![first_obs],
         actions: Vec::new(),
         executed: Vec::new(),
         rewards: Vec::new(),
@@ -135,5 +154,20 @@ pub fn run_expert(
             ep.divergence = out.info.divergence;
             return Ok(ep);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::physical_order;
+
+    #[test]
+    fn the_wire_on_top_goes_first_and_the_plan_is_kept_otherwise() {
+        assert_eq!(physical_order(&[0, 1], &[]), vec![0, 1]);
+        assert_eq!(physical_order(&[0, 1], &[(1, 0)]), vec![1, 0]);
+        assert_eq!(physical_order(&[1, 0], &[(1, 0)]), vec![1, 0]);
+        assert_eq!(physical_order(&[0, 1, 2], &[(2, 0)]), vec![1, 2, 0]);
+        // Braided: 0 over 1 at one crossing, 1 over 0 at another: the plan decides.
+        assert_eq!(physical_order(&[1, 0], &[(0, 1), (1, 0)]), vec![1, 0]);
     }
 }

@@ -248,7 +248,7 @@ pub fn run(
         }
         let opts = CollectOptions {
             env: env.clone(),
-            oracle: OracleConfig { action_noise: c.action_noise, ..OracleConfig::default() },
+            oracle: OracleConfig { action_noise: c.action_noise, ..OracleConfig::for_task(env.task) },
             order: c.order,
             demos: c.demos,
             seed: derive_seed(cfg.seed, "collect", &[]),

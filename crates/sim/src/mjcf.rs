@@ -129,6 +129,11 @@ pub fn compose(fingertips: Fingertips, bodies: &str, extension: &str) -> String 
                 ),
         ),
     }
+    if fingertips == Fingertips::PadLevel {
+        // Dense constraint Jacobians: with ~90 dofs MuJoCo would pick sparse ones, which the
+        // cable scene bench measured 1.8–2.9× slower for two wires.
+        x = x.replacen(r#"tolerance="1e-8""#, r#"tolerance="1e-8" jacobian="dense""#, 1);
+    }
     if !extension.is_empty() {
         x = x.replacen(
             "<mujoco model=\"wiresort\">",
@@ -150,6 +155,14 @@ fn push_finger(x: &mut String, finger: usize, tips: Fingertips) {
         Fingertips::PadLevel => 0.049,
     };
     let (box_z, box_h) = ((end + 0.00013) / 2.0, (end - 0.00013) / 2.0);
+    // robosuite's pads are soft (solref 0.01 0.5): MuJoCo scales a contact's stiffness with the
+    // effective mass, so a wire segment of 0.35 g pinched with 9 N sinks its whole radius into
+    // them and pivots out. The wire scene's pads are near-rigid (impedance 0.99–0.999 over
+    // 0.5 mm, critically damped at the fastest safe time constant) and dominate the mix.
+    let pad_contact = match tips {
+        Fingertips::BoundingBox => r#"solref="0.01 0.5""#,
+        Fingertips::PadLevel => r#"solref="0.004 1" solimp="0.99 0.999 0.0005" solmix="1000""#,
+    };
     let _ = write!(
         x,
         r#"
@@ -161,7 +174,7 @@ fn push_finger(x: &mut String, finger: usize, tips: Fingertips) {
                             <body name="finger_joint{finger}_tip" pos="0 {tip_y} 0.056">
                               <inertial pos="0 0 0" quat="0 0 0 1" mass="0.01" diaginertia="0.01 0.01 0.01"/>
                               <geom name="finger{finger}_pad_collision" type="box" size="0.008 0.004 0.008" pos="0 {pad_y} -0.015"
-                                    quat="0 0 0 1" friction="2 0.05 0.0001" solref="0.01 0.5" rgba="0.2 0.2 0.2 1"/>
+                                    quat="0 0 0 1" friction="2 0.05 0.0001" {pad_contact} rgba="0.2 0.2 0.2 1"/>
                             </body>
                           </body>"#,
         box_y = s * 0.0147,

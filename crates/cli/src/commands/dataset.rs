@@ -99,9 +99,10 @@ pub fn chunks(args: &ChunksArgs) -> Result<()> {
 /// Runs the expert and writes the dataset.
 pub fn run_collect(args: &CollectArgs) -> Result<()> {
     let run = &args.run;
+    let env = run.task.load()?;
     let opts = CollectOptions {
-        env: run.task.load()?,
-        oracle: OracleConfig { action_noise: args.action_noise, ..OracleConfig::default() },
+        oracle: OracleConfig { action_noise: args.action_noise, ..OracleConfig::for_task(env.task) },
+        env,
         order: run.order.into(),
         demos: run.episodes,
         seed: run.seed,

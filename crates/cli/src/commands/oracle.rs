@@ -71,7 +71,7 @@ pub fn episode_bar(n: usize) -> crate::progress::Progress {
 pub fn stats(args: &StatsArgs) -> Result<()> {
     let args = &args.run;
     let env_cfg = args.task.load()?;
-    let oracle_cfg = OracleConfig::default();
+    let oracle_cfg = OracleConfig::for_task(env_cfg.task);
     let mode: OrderMode = args.order.into();
     let plans = plan(mode, env_cfg.sticks, args.seed, args.episodes);
     let bar = episode_bar(plans.len());
