@@ -67,3 +67,20 @@ fn a_bad_order_is_an_error() {
     let e = run_expert(&mut env, &p, &OracleConfig::default()).unwrap_err();
     assert!(e.to_string().contains("permutation"), "{e}");
 }
+
+#[test]
+fn the_expert_lays_wires_into_their_slots_and_the_tracker_follows_it() {
+    for n in [1, 2] {
+        let cfg = EnvConfig::for_cables(n);
+        let oracle = OracleConfig::for_task(cfg.task);
+        let mut env = WireSortEnv::new(cfg).unwrap();
+        for p in plan(OrderMode::Random, n, 3, 2) {
+            let e = run_expert(&mut env, &p, &oracle).unwrap();
+            assert!(e.success, "{n} wire(s), seed {} failed after {} steps", e.seed, e.len());
+            assert!(e.len() < env.config().horizon, "{} steps", e.len());
+            // The tracker reads the same phases off the observations.
+            let agree = e.tracker_agreement(&env, &oracle, Some(e.order.clone())).unwrap();
+            assert!(agree > 0.97, "tracker agreement {agree}");
+        }
+    }
+}
