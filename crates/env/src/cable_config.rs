@@ -88,7 +88,7 @@ impl Default for CableTaskConfig {
             clamp_xy: [-0.24, 0.0],
             exit_spacing: 0.012,
             slot_reach: 0.985,
-            slot_spacing: 0.03,
+            slot_spacing: 0.05,
             slot_yaw: 0.0,
             keypoints: 8,
             turn: [1.0, 2.0],

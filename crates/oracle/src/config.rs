@@ -44,6 +44,14 @@ pub struct OracleConfig {
     /// Largest arm action while carrying (Lift, Transport, Place): 1 is full speed (5 cm and
     /// 0.5 rad per step); a wire dragging its rest over the table needs less.
     pub carry_speed: f64,
+    /// Opening (m) beyond which the expert stops opening the fingers (it holds the opening
+    /// instead; the stick default, 1 m, always opens fully). Open fingers reach `opening/2 + 26 mm` to either
+    /// side of the grip site, so neighbouring wires need room for it.
+    pub open_width: f64,
+    /// Before choosing the next object, reopen any placed earlier that is no longer placed
+    /// (wires: moving one can drag another out of its slot). Off for sticks, whose datasets
+    /// stay as recorded.
+    pub recheck_placed: bool,
     /// Attempts per stick before the expert gives up on it.
     pub max_attempts: usize,
     /// Standard deviation of Gaussian noise added to the executed arm action (DART-style data
@@ -72,6 +80,8 @@ impl OracleConfig {
                 // The pads touch a wire of diameter d at an opening of d + 1 mm.
                 grasp_width_margin: 0.0015,
                 carry_speed: 0.4,
+                recheck_placed: true,
+                open_width: 0.016,
                 ..Self::default()
             },
         }
@@ -100,6 +110,8 @@ impl Default for OracleConfig {
             tilt_gain: 2.0,
             max_attempts: 3,
             carry_speed: 1.0,
+            recheck_placed: false,
+            open_width: 1.0,
             action_noise: 0.0,
         }
     }

@@ -135,6 +135,8 @@ impl Expert {
             Phase::Release => (e, 0.0, OPEN),
             Phase::Retreat => ([e[0], e[1], TABLE_TOP_Z + c.retreat_height + 0.01], 0.0, OPEN),
         };
+        // Open only as far as needed: fully open fingers reach 6.6 cm to either side.
+        let grip = if grip == OPEN && v.gripper_width >= c.open_width { 0.0 } else { grip };
         let tilt = v.tilt_correction();
         let limit =
             if matches!(phase, Phase::Lift | Phase::Transport | Phase::Place) { c.carry_speed } else { 1.0 };

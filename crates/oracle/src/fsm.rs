@@ -273,6 +273,15 @@ impl PhaseMachine {
                 }
             }
             if p == Phase::Approach {
+                if self.cfg.recheck_placed {
+                    // An object placed earlier but knocked out since (a wire dragged by the one
+                    // moved after it) is open again while it has attempts left.
+                    for o in 0..self.finished.len() {
+                        if self.finished[o] && !self.stick_placed(v, o) && self.attempts[o] < self.cfg.max_attempts {
+                            self.finished[o] = false;
+                        }
+                    }
+                }
                 match self.next_stick(v) {
                     Some(n) => {
                         self.active = n;
