@@ -57,7 +57,7 @@ impl DemoFile {
                 .map_err(|e| invalid("/data.env_args", e.to_string()))?;
         let env_config: EnvConfig = serde_json::from_value(env_args["env_kwargs"].clone())
             .map_err(|e| invalid("/data.env_args.env_kwargs", e.to_string()))?;
-        let layout = ObsLayout::new(env_config.sticks);
+        let layout = ObsLayout::for_config(&env_config);
         let map_text = read_str_attr(&data, path, "/data", "obs_index_map")?;
         let map: serde_json::Value =
             serde_json::from_str(&map_text).map_err(|e| invalid("/data.obs_index_map", e.to_string()))?;

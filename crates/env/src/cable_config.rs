@@ -207,7 +207,10 @@ impl CableTaskConfig {
         }
         for v in self.clamp_xy {
             if !(v.is_finite() && v.abs() < TABLE_HALF - 0.05) {
-                return bad("clamp_xy", format!("{v} m is not on the table (within ±{:.2} m)", TABLE_HALF - 0.05));
+                return bad(
+                    "clamp_xy",
+                    format!("{v} m is not on the table (within ±{:.2} m)", TABLE_HALF - 0.05),
+                );
             }
         }
         for i in 0..wires {

@@ -277,7 +277,10 @@ impl PhaseMachine {
                     // An object placed earlier but knocked out since (a wire dragged by the one
                     // moved after it) is open again while it has attempts left.
                     for o in 0..self.finished.len() {
-                        if self.finished[o] && !self.stick_placed(v, o) && self.attempts[o] < self.cfg.max_attempts {
+                        if self.finished[o]
+                            && !self.stick_placed(v, o)
+                            && self.attempts[o] < self.cfg.max_attempts
+                        {
                             self.finished[o] = false;
                         }
                     }

@@ -46,9 +46,14 @@ fn short_cantilever(segments: usize) -> CableSpec {
 
 #[test]
 fn cantilever_sag_matches_euler_bernoulli() {
-    // 2 cm and 1 cm segments: the clamp correction holds at both.
-    for segments in [5, 10] {
-        let spec = short_cantilever(segments);
+    // 2 cm and 1 cm segments: the clamp correction holds at both; then the wire task's wire
+    // (UL 1015 18 AWG), 12 cm in 2 cm and 1 cm segments.
+    let task_wire = |segments| CableSpec {
+        material: wiresort_sim::cable::WireMaterial::ul1015_18awg(),
+        ..CableSpec::hookup(0.12, segments)
+    };
+    for spec in [short_cantilever(5), short_cantilever(10), task_wire(6), task_wire(12)] {
+        let segments = spec.segments;
         let s = settle(&spec, 4.0);
         let theory = spec.cantilever_sag();
         assert!(theory < 0.1 * spec.length, "small-deflection regime: {theory} m over {} m", spec.length);

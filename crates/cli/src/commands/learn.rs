@@ -444,7 +444,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     let make_actor = || -> Result<Actor, EvalError> {
         match &args.checkpoint {
             Some(dir) => {
-                let layout = wiresort_env::ObsLayout::new(sticks);
+                let layout = wiresort_env::ObsLayout::for_config(&env_cfg);
                 if args.exec.is_none() && args.euler_steps.is_none() && args.noise.is_none() {
                     let p = wiresort_rl::policy::load_any(dir, tch::Device::Cpu, &layout)
                         .map_err(|e| EvalError::Setup(e.to_string()))?;
