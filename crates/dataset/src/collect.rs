@@ -65,7 +65,7 @@ pub fn meta_for(env: &EnvConfig, order: OrderMode, seed: u64, action_noise: f64)
         sim_version: wiresort_sim::mujoco_version(),
         oracle_version: ORACLE_VERSION.to_string(),
         order_mode: order.name().to_string(),
-        obs_layout: wiresort_env::ObsLayout::for_config(&env),
+        obs_layout: wiresort_env::ObsLayout::for_config(env),
         wiresort_version: env!("CARGO_PKG_VERSION").to_string(),
         action_noise,
     }

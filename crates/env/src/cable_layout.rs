@@ -191,7 +191,8 @@ mod tests {
             );
         }
         let tip = points[4];
-        let expect = [0.1 + 0.1 * (0.5236f64).cos() + 0.1 * 0.5 + 0.0, 0.1 * 0.5 + 0.1 * 0.8660 + 0.1, 0.0];
+        let (c, h) = (std::f64::consts::FRAC_PI_6.cos(), 0.5);
+        let expect = [0.1 + 0.1 * c + 0.1 * h, 0.1 * h + 0.1 * c + 0.1, 0.0];
         assert!(
             (tip[0] - expect[0]).abs() < 1e-3 && (tip[1] - expect[1]).abs() < 1e-3,
             "{tip:?} vs {expect:?}"

@@ -196,7 +196,7 @@ impl WireSortEnv {
             return Err(unstable(format!("contacts penetrate {:.1} mm", 1e3 * depth)));
         }
         let speed = (0..self.config.sticks).map(|i| self.physics.cable_joint_speed(i)).fold(0.0, f64::max);
-        if !(speed < 5.0) {
+        if speed.is_nan() || speed >= 5.0 {
             return Err(unstable(format!("a wire still turns at {speed:.1} rad/s")));
         }
         Ok(())

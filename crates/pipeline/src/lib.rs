@@ -400,7 +400,7 @@ pub fn evaluate(
     on_done: &(dyn Fn(&wiresort_eval::EpisodeResult) + Sync),
 ) -> Result<wiresort_eval::EvalReport, String> {
     tch::set_num_threads(1);
-    let layout = wiresort_env::ObsLayout::for_config(&env);
+    let layout = wiresort_env::ObsLayout::for_config(env);
     let make = || -> Result<wiresort_eval::Actor, wiresort_eval::EvalError> {
         let p = wiresort_rl::policy::load_any(run_dir, Device::Cpu, &layout)
             .map_err(|e| wiresort_eval::EvalError::Setup(e.to_string()))?;

@@ -25,7 +25,7 @@ fn main() {
     let mut p = load_policy(&dir, tch::Device::Cpu, &ObsLayout::new(sticks)).expect("checkpoint");
     let cfg = EnvConfig::for_sticks(sticks);
     let mut env = WireSortEnv::new(cfg.clone()).expect("env");
-    let mut tracker = PhaseTracker::new(OracleConfig::default(), ObsLayout::new(sticks), cfg.goal_yaw, None);
+    let mut tracker = PhaseTracker::for_env(OracleConfig::default(), &cfg, None);
     let mut obs = env.reset(seed).expect("reset");
     p.reset(0);
     for t in 0..steps {

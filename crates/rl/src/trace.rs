@@ -33,7 +33,7 @@ pub struct TraceStep {
 
 /// Rolls out the RL policy in `dir` once from reset `seed` on `env_cfg` and records every step.
 pub fn trace_rollout(dir: &Path, env_cfg: &EnvConfig, seed: u64) -> Result<(Vec<TraceStep>, bool), RlError> {
-    let layout = ObsLayout::for_config(&env_cfg);
+    let layout = ObsLayout::for_config(env_cfg);
     let mut p = RlPolicy::load(dir, Device::Cpu, &layout)?;
     let meta = p.meta().clone();
     let mut vs = nn::VarStore::new(Device::Cpu);

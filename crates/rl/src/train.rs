@@ -521,7 +521,7 @@ pub fn evaluate_run(
     workers: usize,
 ) -> Result<EvalRecord, RlError> {
     tch::set_num_threads(1);
-    let layout = wiresort_env::ObsLayout::for_config(&env_cfg);
+    let layout = wiresort_env::ObsLayout::for_config(env_cfg);
     let make = || -> Result<wiresort_eval::Actor, wiresort_eval::EvalError> {
         let p = RlPolicy::load(dir, Device::Cpu, &layout)
             .map_err(|e| wiresort_eval::EvalError::Setup(e.to_string()))?;
