@@ -14,9 +14,13 @@ fn dir(name: &str) -> PathBuf {
 }
 
 fn tiny(out: &Path, sticks: usize, order: OrderMode, demos: usize, workers: usize) {
+    tiny_on(out, EnvConfig::for_sticks(sticks), order, demos, workers);
+}
+
+fn tiny_on(out: &Path, env: EnvConfig, order: OrderMode, demos: usize, workers: usize) {
     let opts = CollectOptions {
-        env: EnvConfig::for_sticks(sticks),
-        oracle: OracleConfig::default(),
+        oracle: OracleConfig::for_task(env.task),
+        env,
         order,
         demos,
         seed: 5,
@@ -83,6 +87,22 @@ fn same_seed_gives_the_same_bytes_whatever_the_workers() {
     assert!(!h.group("data").unwrap().create_plist().unwrap().obj_track_times());
     assert!(!h.group("data/demo_0").unwrap().create_plist().unwrap().obj_track_times());
     assert!(!h.dataset("data/demo_0/obs").unwrap().create_plist().unwrap().obj_track_times());
+    std::fs::remove_dir_all(d).ok();
+}
+
+#[test]
+fn wire_demos_are_byte_identical_whatever_the_workers_and_replay_exactly() {
+    let d = dir("wires");
+    let (a, b) = (d.join("a.h5"), d.join("b.h5"));
+    tiny_on(&a, EnvConfig::for_cables(2), OrderMode::Random, 2, 1);
+    tiny_on(&b, EnvConfig::for_cables(2), OrderMode::Random, 2, 2);
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    let f = DemoFile::open(&a).unwrap();
+    assert!(f.meta().obs_layout.is_wires());
+    assert_eq!(f.meta().obs_layout.dim(), 50 + 37 * 2);
+    let r = replay(&f, 1).unwrap();
+    assert_eq!((r.max_obs_deviation, r.max_state_deviation), (0.0, 0.0), "every cable body is in the state");
+    assert!(r.success_matches);
     std::fs::remove_dir_all(d).ok();
 }
 

@@ -82,7 +82,7 @@ impl Default for CableTaskConfig {
         Self {
             material: WireMaterial::ul1015_18awg(),
             length: 0.35,
-            segments: 14,
+            segments: 8,
             damping: CableSpec::DAMPING,
             armature: CableSpec::ARMATURE,
             clamp_xy: [-0.24, 0.0],

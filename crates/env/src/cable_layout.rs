@@ -2,9 +2,10 @@
 //!
 //! Every wire leaves the clamp along +x and curls sideways: its heading turns smoothly from 0 at
 //! the clamp to a total turn `T` at the tip (`θ(u) = T·u^p`, `u` the arc-length fraction,
-//! `|T|` in `cables.turn`, `p` in [1, 2]). Wires are stacked in a random order (the one drawn on
-//! top starts higher by a wire diameter per layer and falls onto those below while the layout
-//! settles), so where two wires cross one lies on the other. For N ≥ 2 a drawn share
+//! `|T|` in `cables.turn`, `p` in [1, 2]), sampled at the middle of every segment (the
+//! segment count discretises one curve). Wires are stacked in a random order: where two cross,
+//! the one drawn higher bridges the other (the crossing segment raised by a wire diameter, the
+//! rest of it on the table) and rests on it once the layout settles. For N ≥ 2 a drawn share
 //! (`cables.crossing_fraction`) of the resets must have a crossing and the rest none
 //! (rejection sampling). Layouts keep every wire on the table, every tip at least 6 cm from its
 //! slot and every grasp point (2 cm from a tip) clear of the other wires, so the fingers can
@@ -24,6 +25,11 @@ use crate::wire_geometry::{Point, crossings};
 pub const GRASP_CLEARANCE: f64 = 0.025;
 /// Arc length from the tip to where the expert grasps (m).
 pub const GRASP_FROM_TIP: f64 = 0.02;
+/// Distance between a grasp point and any other wire once the layout has settled (m): the wires
+/// relax on the table (their rest shape is straight), typically by 3 cm at the tip.
+pub const SETTLED_GRASP_CLEARANCE: f64 = 0.015;
+/// Layouts a reset settles at most before it gives up (each try costs `cables.settle_steps`).
+pub const SETTLE_ATTEMPTS: usize = 20;
 /// Smallest distance of a tip from its slot at reset (m).
 pub const MIN_SLOT_DISTANCE: f64 = 0.06;
 
@@ -96,6 +102,16 @@ fn distance_to(p: Point, line: &[Point]) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+/// Whether every grasp point (`grasps[i]` on `lines[i]`) lies at least
+/// [`SETTLED_GRASP_CLEARANCE`] from every other wire.
+pub fn settled_clear(lines: &[Vec<Point>], grasps: &[Point]) -> bool {
+    (0..lines.len()).all(|i| {
+        (0..lines.len())
+            .filter(|&j| j != i)
+            .all(|j| distance_to(grasps[i], &lines[j]) >= SETTLED_GRASP_CLEARANCE)
+    })
+}
+
 /// The point at arc length `GRASP_FROM_TIP` before the tip of `line`.
 pub fn grasp_point(line: &[Point], length: f64) -> Point {
     let n = line.len() - 1;
@@ -107,8 +123,39 @@ pub fn grasp_point(line: &[Point], length: f64) -> Point {
     [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]), a[2] + f * (b[2] - a[2])]
 }
 
-/// The layout of reset `seed` (substreams `arm_noise`, `cable_layout`).
-pub fn sample_layout(config: &EnvConfig, seed: u64) -> Result<CableLayout, EnvError> {
+/// Heights (m above lying on the table) of every polyline point so that where two wires cross
+/// the one in the higher layer bridges the other: the two ends of its crossing segment are raised
+/// by `lift` above the lower wire there, and the rest of it lies on the table (a wire dropped
+/// from a height uncurls while it falls). Wires are raised from the lowest layer up, so stacks of
+/// three add. `None` when a crossing falls on an upper wire's first two segments (the first is
+/// fixed in the clamp and cannot rise).
+fn bridge_heights(lines: &[Vec<Point>], layers: &[usize], seg: f64, lift: f64) -> Option<Vec<Vec<f64>>> {
+    let n = lines.len();
+    let mut heights: Vec<Vec<f64>> = lines.iter().map(|l| vec![0.0; l.len()]).collect();
+    let mut by_layer: Vec<usize> = (0..n).collect();
+    by_layer.sort_by_key(|&i| layers[i]);
+    for (rank, &i) in by_layer.iter().enumerate() {
+        for &j in &by_layer[..rank] {
+            for x in crossings(&lines[i], &lines[j]) {
+                let si = (x.s_a / seg) as usize;
+                if si < 2 {
+                    return None;
+                }
+                let sj = ((x.s_b / seg) as usize).min(heights[j].len() - 2);
+                let f = x.s_b / seg - sj as f64;
+                let below = heights[j][sj] + f * (heights[j][sj + 1] - heights[j][sj]);
+                for p in [si, si + 1] {
+                    heights[i][p] = heights[i][p].max(below + lift);
+                }
+            }
+        }
+    }
+    Some(heights)
+}
+
+/// The layout of reset `seed`, attempt `attempt` (substreams `arm_noise`, `cable_layout`; a
+/// reset whose settled layout fails [`settled_clear`] takes the next attempt).
+pub fn sample_layout(config: &EnvConfig, seed: u64, attempt: u64) -> Result<CableLayout, EnvError> {
     let c = config.cable_task();
     let n = config.sticks;
     let mut noise = Rng::substream(seed, "arm_noise", &[]);
@@ -125,7 +172,11 @@ pub fn sample_layout(config: &EnvConfig, seed: u64) -> Result<CableLayout, EnvEr
             Pose { pos: [x, y, scene.exit(i).offset[2]], quat: yaw_quat(c.slot_yaw) }
         })
         .collect();
-    let mut rng = Rng::substream(seed, "cable_layout", &[]);
+    let mut rng = if attempt == 0 {
+        Rng::substream(seed, "cable_layout", &[])
+    } else {
+        Rng::substream(seed, "cable_layout", &[attempt])
+    };
     let want_crossing = n >= 2 && rng.uniform() < c.crossing_fraction;
     // Stacking order: layers[i] = height rank of wire i (0 lies lowest).
     let mut layers: Vec<usize> = (0..n).collect();
@@ -135,26 +186,21 @@ pub fn sample_layout(config: &EnvConfig, seed: u64) -> Result<CableLayout, EnvEr
     let k = c.segments;
     let r = c.material.radius;
     let limit = wiresort_sim::mjcf::TABLE_HALF - 0.02;
+    let seg = c.segment_length();
     for _ in 0..MAX_TRIES {
-        let mut joints = Vec::with_capacity(n);
+        let mut yaws = Vec::with_capacity(n);
         let mut lines = Vec::with_capacity(n);
         for i in 0..n {
             let sign = if rng.uniform() < 0.5 { -1.0 } else { 1.0 };
             let turn = sign * rng.range(c.turn[0], c.turn[1]);
             let power = rng.range(1.0, 2.0);
+            // The heading of the continuous curve at each segment's middle (the first segment
+            // leaves the clamp straight), so K and 2K segments lay out the same curve.
             let yaw: Vec<f64> = (0..k)
-                .map(|j| if j == 0 { 0.0 } else { turn * (j as f64 / (k - 1) as f64).powf(power) })
+                .map(|j| if j == 0 { 0.0 } else { turn * ((j as f64 + 0.5) / k as f64).powf(power) })
                 .collect();
-            // Segment 1 rises by the wire's layer, segment 2 levels off again.
-            let rise = layers[i] as f64 * (2.0 * r + 0.0005);
-            let seg = c.segment_length();
-            let mut pitch = vec![0.0; k];
-            if k > 1 && rise > 0.0 {
-                pitch[1] = (rise / seg).min(0.5).asin();
-            }
-            let (q, line) = chain(scene.exit(i).offset, c.length, &yaw, &pitch);
-            joints.push(q);
-            lines.push(line);
+            lines.push(chain(scene.exit(i).offset, c.length, &yaw, &vec![0.0; k]).1);
+            yaws.push(yaw);
         }
         let on_table = lines.iter().flatten().all(|p| p[0].abs() < limit && p[1].abs() < limit);
         let far_from_slots = lines.iter().zip(&slots).all(|(l, s)| {
@@ -166,9 +212,19 @@ pub fn sample_layout(config: &EnvConfig, seed: u64) -> Result<CableLayout, EnvEr
             (0..n).filter(|&j| j != i).all(|j| distance_to(g, &lines[j]) >= GRASP_CLEARANCE)
         });
         let crossed = (0..n).any(|i| (i + 1..n).any(|j| !crossings(&lines[i], &lines[j]).is_empty()));
-        if on_table && far_from_slots && clear && crossed == want_crossing {
-            return Ok(CableLayout { arm_q, joints, polylines: lines, slots });
+        if !(on_table && far_from_slots && clear && crossed == want_crossing) {
+            continue;
         }
+        let Some(heights) = bridge_heights(&lines, &layers, seg, 2.0 * r + 0.0005) else { continue };
+        let mut joints = Vec::with_capacity(n);
+        for i in 0..n {
+            let pitch: Vec<f64> =
+                heights[i].windows(2).map(|h| ((h[1] - h[0]) / seg).clamp(-1.0, 1.0).asin()).collect();
+            let (q, line) = chain(scene.exit(i).offset, c.length, &yaws[i], &pitch);
+            joints.push(q);
+            lines[i] = line;
+        }
+        return Ok(CableLayout { arm_q, joints, polylines: lines, slots });
     }
     Err(EnvError::Placement { seed, tries: MAX_TRIES })
 }
@@ -200,17 +256,41 @@ mod tests {
     }
 
     #[test]
-    fn layouts_are_seeded_and_half_of_the_pairs_cross() {
+    fn layouts_are_seeded_and_half_of_the_pairs_cross_with_a_bridge() {
         let cfg = EnvConfig::for_cables(2);
-        let a = sample_layout(&cfg, 7).unwrap();
-        assert_eq!(a, sample_layout(&cfg, 7).unwrap());
-        assert_ne!(a, sample_layout(&cfg, 8).unwrap());
-        let crossed = (0..40)
-            .filter(|&s| {
-                let l = sample_layout(&cfg, s).unwrap();
-                !crossings(&l.polylines[0], &l.polylines[1]).is_empty()
-            })
-            .count();
+        let a = sample_layout(&cfg, 7, 0).unwrap();
+        assert_eq!(a, sample_layout(&cfg, 7, 0).unwrap());
+        assert_ne!(a, sample_layout(&cfg, 8, 0).unwrap());
+        assert_ne!(a, sample_layout(&cfg, 7, 1).unwrap(), "a later attempt is another layout");
+        let r = cfg.cable_task().material.radius;
+        let z0 = a.polylines[0][0][2];
+        let mut crossed = 0;
+        for s in 0..40 {
+            let l = sample_layout(&cfg, s, 0).unwrap();
+            let x = crossings(&l.polylines[0], &l.polylines[1]);
+            if x.is_empty() {
+                // Nothing to bridge: both wires lie flat on the table.
+                assert!(l.polylines.iter().flatten().all(|p| (p[2] - z0).abs() < 1e-9), "seed {s}");
+                continue;
+            }
+            crossed += 1;
+            for line in &l.polylines {
+                // Only the points around a crossing are raised; the rest lies on the table.
+                let flat = line.iter().filter(|p| (p[2] - z0).abs() < 1e-6).count();
+                assert!(flat + 4 * x.len() >= line.len(), "seed {s}: {flat} of {} points flat", line.len());
+            }
+            // At each crossing one wire passes a wire diameter over the other.
+            let (s0, s1) = (arc_z(&l.polylines[0], x[0].s_a), arc_z(&l.polylines[1], x[0].s_b));
+            assert!((s0 - s1).abs() >= 2.0 * r, "seed {s}: heights {s0} and {s1}");
+        }
         assert!((16..=34).contains(&crossed), "{crossed} of 40 resets cross");
+    }
+
+    /// Height of `line` at arc length `s`.
+    fn arc_z(line: &[Point], s: f64) -> f64 {
+        let arcs = crate::wire_geometry::arc_lengths(line);
+        let j = arcs.iter().rposition(|&a| a <= s).unwrap_or(0).min(line.len() - 2);
+        let f = (s - arcs[j]) / (arcs[j + 1] - arcs[j]);
+        line[j][2] + f * (line[j + 1][2] - line[j][2])
     }
 }

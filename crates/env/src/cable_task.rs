@@ -69,6 +69,12 @@ impl WireState {
         StickError { pos, yaw }
     }
 
+    /// Straight-line distance from where the wire leaves the clamp to its end (m).
+    pub fn chord(&self) -> f64 {
+        let a = self.polyline[0];
+        ((self.tip[0] - a[0]).powi(2) + (self.tip[1] - a[1]).powi(2) + (self.tip[2] - a[2]).powi(2)).sqrt()
+    }
+
     /// `k` keypoints evenly spaced by arc length after the clamp, the tip last.
     pub fn keypoints(&self, k: usize) -> Vec<Point> {
         // resample(k + 1) includes the clamp end, which never moves: drop it.

@@ -154,9 +154,13 @@ impl EnvConfig {
         }
     }
 
-    /// The wire task's settings (defaults when left out).
-    pub fn cable_task(&self) -> CableTaskConfig {
-        self.cables.clone().unwrap_or_default()
+    /// The wire task's settings (defaults when left out; borrowed when set, so the per-step
+    /// callers do not copy it).
+    pub fn cable_task(&self) -> std::borrow::Cow<'_, CableTaskConfig> {
+        match &self.cables {
+            Some(c) => std::borrow::Cow::Borrowed(c),
+            None => std::borrow::Cow::Owned(CableTaskConfig::default()),
+        }
     }
 
     /// Compiles the scene this configuration simulates (sticks, or wires with their plugin).
@@ -209,7 +213,7 @@ impl EnvConfig {
                 goal_regions: Some(self.goal_regions()),
                 ..self.clone()
             },
-            TaskKind::Cables => Self { cables: Some(self.cable_task()), ..self.clone() },
+            TaskKind::Cables => Self { cables: Some(self.cable_task().into_owned()), ..self.clone() },
         }
     }
 

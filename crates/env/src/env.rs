@@ -3,13 +3,16 @@
 use wiresort_sim::{Physics, Pose, SharedModel};
 
 use crate::cable_config::TaskKind;
-use crate::cable_layout::sample_layout;
+use crate::cable_layout::{CableLayout, SETTLE_ATTEMPTS, sample_layout, settled_clear};
 use crate::cable_task::{WireState, separated};
 use crate::config::EnvConfig;
 use crate::error::EnvError;
 use crate::obs::{ACTION_DIM, ACTION_NAMES, ObsLayout};
 use crate::reset::sample_placement;
 use crate::task::{self, StickError};
+
+/// A wire whose end lies this fraction of its free length from the clamp is called taut.
+pub const TAUT_FRACTION: f64 = 0.97;
 
 /// One 7-D OSC_POSE action `[dx, dy, dz, droll, dpitch, dyaw, grip]`. Values outside [−1, 1]
 /// are clipped by the controller (like robosuite); non-finite values are rejected by `step`.
@@ -48,6 +51,10 @@ pub struct StepInfo {
     /// Set when the physics diverged: the episode is truncated, and the returned observation is
     /// the last valid one.
     pub divergence: Option<String>,
+    /// Wires pulled taut after the step: the end lies at least [`TAUT_FRACTION`] of the free
+    /// length from the clamp (the wire is inextensible; a hand that pulls on pulls it out of the
+    /// fingers). Empty for sticks.
+    pub taut: Vec<usize>,
 }
 
 /// Result of one step.
@@ -174,8 +181,23 @@ impl WireSortEnv {
     /// holding still; a layout that diverges, penetrates or keeps moving is an error naming the
     /// cable settings (they make the simulation unstable).
     fn reset_wires(&mut self, seed: u64) -> Result<(), EnvError> {
+        for attempt in 0..SETTLE_ATTEMPTS as u64 {
+            let layout = sample_layout(&self.config, seed, attempt)?;
+            self.settle_layout(seed, &layout)?;
+            let wires = self.wires();
+            let lines: Vec<_> = wires.iter().map(|w| w.polyline.clone()).collect();
+            let grasps: Vec<_> = wires.iter().map(|w| w.grasp).collect();
+            if settled_clear(&lines, &grasps) {
+                return Ok(());
+            }
+        }
+        Err(EnvError::Placement { seed, tries: SETTLE_ATTEMPTS })
+    }
+
+    /// Sets `layout`, lets it settle and checks that it came to rest without diverging or
+    /// penetrating (an error naming `cables` otherwise).
+    fn settle_layout(&mut self, seed: u64, layout: &CableLayout) -> Result<(), EnvError> {
         let c = self.config.cable_task();
-        let layout = sample_layout(&self.config, seed)?;
         self.physics.reset(layout.arm_q, &[], &layout.slots);
         for (i, q) in layout.joints.iter().enumerate() {
             self.physics.set_cable_joints(i, q);
@@ -211,21 +233,29 @@ impl WireSortEnv {
         let a = action.0.map(f64::from);
         let result = self.physics.control_step(&[a[0], a[1], a[2], a[3], a[4], a[5]], a[6]);
         self.t += 1;
-        let (errors, placed) = self.stick_errors();
+        // The wires are read once per step: errors, separation and the observation share them.
+        let wires = self.wires();
+        let (errors, placed) = self.stick_errors(&wires);
         let (mut reward, mut success) = task::reward(&errors, &self.config);
         if success && self.config.task == TaskKind::Cables {
-            success = separated(&self.wires(), self.config.cable_task().separation_length);
+            success = separated(&wires, self.config.cable_task().separation_length);
             if !success {
                 reward -= self.config.success_bonus;
             }
         }
-        let divergence = result.err().map(|d| d.to_string());
+        let divergence = result.err().map(|d| d.to_string() + &self.taut_wires());
+        let length = self.config.cable_task().length;
+        let taut = if divergence.is_some() {
+            Vec::new()
+        } else {
+            (0..wires.len()).filter(|&i| wires[i].chord() >= TAUT_FRACTION * length).collect()
+        };
         let obs = if divergence.is_some() {
             reward = 0.0;
             success = false;
             self.last_obs.clone()
         } else {
-            self.observation()
+            self.observation_with(&wires)
         };
         let terminated = success && self.config.terminate_on_success;
         let truncated = !terminated && (self.t >= self.config.horizon || divergence.is_some());
@@ -239,7 +269,7 @@ impl WireSortEnv {
             terminated,
             truncated,
             success,
-            info: StepInfo { step: self.t, stick_errors: errors, placed, divergence },
+            info: StepInfo { step: self.t, stick_errors: errors, placed, divergence, taut },
         })
     }
 
@@ -254,7 +284,34 @@ impl WireSortEnv {
         }
     }
 
-    fn stick_errors(&self) -> (Vec<StickError>, Vec<bool>) {
+    /// For a divergence diagnostic: the wires that were pulled (nearly) taut before the step,
+    /// from the last observation (end position against where the wire leaves the clamp). An
+    /// inextensible wire pulled straight makes the hand and the wire's constraints fight.
+    fn taut_wires(&self) -> String {
+        if self.config.task != TaskKind::Cables {
+            return String::new();
+        }
+        let c = self.config.cable_task();
+        let scene = c.scene(self.config.sticks);
+        let mut out = String::new();
+        for i in 0..self.config.sticks {
+            let Some(r) = self.layout.range(&format!("wire{i}_end_pos")) else { continue };
+            let (end, exit) = (&self.last_obs[r], scene.exit(i).offset);
+            let d = (0..3).map(|j| (f64::from(end[j]) - exit[j]).powi(2)).sum::<f64>().sqrt();
+            if d > TAUT_FRACTION * c.length {
+                out += &format!(
+                    "; wire {i} was pulled taut (its end {:.1} cm from the clamp, free length {:.1} cm)",
+                    100.0 * d,
+                    100.0 * c.length
+                );
+            }
+        }
+        out
+    }
+
+    /// Every object's error to its goal, and whether it counts as placed (`wires`: the wires'
+    /// state, empty for sticks).
+    fn stick_errors(&self, wires: &[WireState]) -> (Vec<StickError>, Vec<bool>) {
         let errors: Vec<StickError> = match self.config.task {
             TaskKind::Sticks => (0..self.config.sticks)
                 .map(|i| {
@@ -262,7 +319,7 @@ impl WireSortEnv {
                     task::stick_error(&self.physics.stick_pose(i), &goal.pos, self.config.goal_yaw)
                 })
                 .collect(),
-            TaskKind::Cables => self.wires().iter().map(WireState::error).collect(),
+            TaskKind::Cables => wires.iter().map(WireState::error).collect(),
         };
         let placed = errors.iter().map(|e| task::placed(e, &self.config)).collect();
         (errors, placed)
@@ -270,6 +327,11 @@ impl WireSortEnv {
 
     /// The current observation (layout in [`crate::obs`]).
     pub fn observation(&self) -> Vec<f32> {
+        self.observation_with(&self.wires())
+    }
+
+    /// The observation given the wires' current state (empty for sticks).
+    fn observation_with(&self, wires: &[WireState]) -> Vec<f32> {
         let p = &self.physics;
         let mut o: Vec<f64> = Vec::with_capacity(self.layout.dim());
         let (q, qd, qdd) = p.arm_joints();
@@ -295,7 +357,7 @@ impl WireSortEnv {
             }
             TaskKind::Cables => {
                 let k = self.config.cable_task().keypoints;
-                for w in self.wires() {
+                for w in wires {
                     o.extend(w.keypoints(k).into_iter().flatten());
                     o.extend_from_slice(&w.tip);
                     o.extend_from_slice(&w.tip_dir);

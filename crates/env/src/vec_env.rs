@@ -89,6 +89,11 @@ impl VecEnv {
         &self.slots[i].env
     }
 
+    /// Environment `i`, mutable (benchmarks read its physics' stage timers).
+    pub fn env_mut(&mut self, i: usize) -> &mut WireSortEnv {
+        &mut self.slots[i].env
+    }
+
     /// Episode counter of each environment.
     pub fn episodes(&self) -> Vec<u64> {
         self.slots.iter().map(|s| s.episode).collect()

@@ -37,7 +37,7 @@ fn the_wire_config_is_typed_and_names_bad_fields() {
 #[test]
 fn an_unstable_cable_is_refused_at_reset_with_the_field_named() {
     let mut c = EnvConfig::for_cables(1);
-    let mut t = c.cable_task();
+    let mut t = c.cable_task().into_owned();
     // No damping, no armature: the stiff, light chain blows up at the 2 ms step.
     t.damping = 1e-12;
     t.armature = 0.0;

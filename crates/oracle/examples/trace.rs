@@ -27,8 +27,17 @@ fn main() {
         let v = TaskView::from_privileged(&p, geometry);
         let s = expert.act(&p);
         let st = v.sticks[s.active];
+        let others: String = (0..v.sticks.len())
+            .filter(|&i| i != s.active)
+            .map(|i| {
+                format!(
+                    " s{i} ({:+.3},{:+.3},{:.3})",
+                    v.sticks[i].pos[0], v.sticks[i].pos[1], v.sticks[i].pos[2]
+                )
+            })
+            .collect();
         println!(
-            "{:>3} {:<9} s{} eef ({:+.3},{:+.3},{:.3}) fh {:+.2} stick ({:+.3},{:+.3},{:.3}) yaw {:+.2} w {:.3} a [{}]",
+            "{:>3} {:<9} s{} eef ({:+.3},{:+.3},{:.3}) fh {:+.2} stick ({:+.3},{:+.3},{:.3}) yaw {:+.2} w {:.3} a [{}]{others}",
             env.elapsed(),
             s.phase.name(),
             s.active,

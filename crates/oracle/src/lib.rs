@@ -9,6 +9,7 @@
 
 pub mod batch;
 pub mod config;
+pub mod convergence;
 pub mod episode;
 pub mod error;
 pub mod expert;

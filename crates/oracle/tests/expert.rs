@@ -84,3 +84,37 @@ fn the_expert_lays_wires_into_their_slots_and_the_tracker_follows_it() {
         }
     }
 }
+
+#[test]
+fn the_wire_task_has_converged_in_its_segment_count() {
+    // The default segment count against twice as many, on the task's own motion (the expert's
+    // grasp, carry and lay-in on 2K segments replayed on K): the free end lands < 5 mm apart.
+    // docs/model.md has the sweep over K and 30 seeds.
+    let k = EnvConfig::for_cables(1).cable_task().segments;
+    for seed in 0..3 {
+        let row = wiresort_oracle::convergence::grasp_and_drag_difference(k, seed).unwrap();
+        assert!(row.position < 0.005 && row.both_in_slot, "K = {k}, seed {seed}: {row:?}");
+    }
+}
+
+#[test]
+fn a_wire_pulled_taut_is_reported_and_slips_out_of_the_fingers() {
+    // The expert grasps and lifts the wire; the hand then pulls away from the clamp at full speed.
+    let mut env = WireSortEnv::new(EnvConfig::for_cables(1)).unwrap();
+    env.reset(0).unwrap();
+    let mut expert = wiresort_oracle::Expert::for_env(vec![0], env.config());
+    loop {
+        let s = expert.act(&env.privileged());
+        if s.phase == Phase::Transport {
+            break;
+        }
+        assert!(!env.step(&s.action).unwrap().done());
+    }
+    let pull = wiresort_env::Action([1.0, 0.0, 0.3, 0.0, 0.0, 0.0, 1.0]);
+    let steps: Vec<_> = (0..10).map(|_| env.step(&pull).unwrap()).collect();
+    assert!(steps.iter().any(|s| s.info.taut == vec![0]), "the pull is reported");
+    assert!(steps.iter().all(|s| s.info.divergence.is_none()), "and is no crash");
+    // The inextensible wire does not follow: it stays within its free length and lies on the table.
+    let w = &env.wires()[0];
+    assert!(w.chord() < 0.35 && w.tip[2] < wiresort_sim::mjcf::TABLE_TOP_Z + 0.01, "{w:?}");
+}

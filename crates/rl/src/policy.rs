@@ -71,10 +71,15 @@ pub fn load_any(dir: &Path, device: Device, layout: &ObsLayout) -> Result<Box<dy
 
 /// The stick count a run dir's policy was trained for (RL or BC).
 pub fn run_sticks(dir: &Path) -> Result<usize, RlError> {
+    Ok(run_layout(dir)?.sticks())
+}
+
+/// The observation layout a BC or RL run dir was trained on.
+pub fn run_layout(dir: &Path) -> Result<wiresort_env::ObsLayout, RlError> {
     if is_rl_run(dir) {
-        Ok(load_meta(dir)?.obs_layout.sticks())
+        Ok(load_meta(dir)?.obs_layout)
     } else {
-        Ok(wiresort_policy::checkpoint::load_meta(dir)?.obs_layout.sticks())
+        Ok(wiresort_policy::checkpoint::load_meta(dir)?.obs_layout)
     }
 }
 

@@ -272,7 +272,7 @@ impl CableSpec {
           <config key="vmax" value="0"/>
         </plugin>
         <joint kind="main" damping="{damping:e}" armature="{armature:e}"/>
-        <geom type="capsule" size="{radius}" density="{density}" friction="{friction} 0.005 0.0001" condim="4" rgba="{r} {g} {b} {a}"/>
+        <geom type="capsule" size="{radius}" density="{density}" friction="{friction} 0.005 0.0001" condim="3" rgba="{r} {g} {b} {a}"/>
       </composite>"#,
             count = self.segments + 1,
             len = self.length,

@@ -10,6 +10,7 @@ pub mod gripper;
 pub mod mjcf;
 pub mod osc;
 pub mod physics;
+pub mod profile;
 #[cfg(feature = "render")]
 pub mod render;
 pub mod rotation;

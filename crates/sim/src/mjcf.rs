@@ -158,10 +158,12 @@ fn push_finger(x: &mut String, finger: usize, tips: Fingertips) {
     // robosuite's pads are soft (solref 0.01 0.5): MuJoCo scales a contact's stiffness with the
     // effective mass, so a wire segment of 0.35 g pinched with 9 N sinks its whole radius into
     // them and pivots out. The wire scene's pads are near-rigid (impedance 0.99–0.999 over
-    // 0.5 mm, critically damped at the fastest safe time constant) and dominate the mix.
+    // 0.5 mm, critically damped at the fastest safe time constant) and dominate the mix; their
+    // condim 4 (torsional friction) applies to the pinch, while the wire's own contacts (table,
+    // other wires) are condim 3, 25 % fewer constraint rows than 4.
     let pad_contact = match tips {
         Fingertips::BoundingBox => r#"solref="0.01 0.5""#,
-        Fingertips::PadLevel => r#"solref="0.004 1" solimp="0.99 0.999 0.0005" solmix="1000""#,
+        Fingertips::PadLevel => r#"solref="0.004 1" solimp="0.99 0.999 0.0005" solmix="1000" condim="4""#,
     };
     let _ = write!(
         x,

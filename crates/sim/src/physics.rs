@@ -196,8 +196,7 @@ impl Physics {
         &self.data
     }
 
-    /// The simulation data (for the renderer's scene update).
-    #[cfg(feature = "render")]
+    /// The simulation data, mutable (the renderer's scene update, the stage timers).
     pub(crate) fn data_mut(&mut self) -> &mut MjData<Arc<MjModel>> {
         &mut self.data
     }

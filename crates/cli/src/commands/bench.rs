@@ -26,6 +26,10 @@ pub struct BenchEnvArgs {
     /// Print JSON (`steps_per_second`, `steps_per_cpu_second`, `us_per_substep`, ...).
     #[arg(long)]
     json: bool,
+    /// Also time MuJoCo's stages (MuJoCo's own timers: collision, constraint build, solver, ...)
+    /// and print µs per physics substep for each.
+    #[arg(long)]
+    stages: bool,
 }
 
 /// Network of `bench train`.
@@ -116,11 +120,19 @@ pub fn train(args: &BenchTrainArgs) -> Result<()> {
 pub fn env(args: &BenchEnvArgs) -> Result<()> {
     let mut cfg = args.task.load()?;
     cfg.seed = args.seed;
-    let report = bench_env(&cfg, args.steps, args.envs, args.threads.unwrap_or(args.envs))?;
+    let report = bench_env(&cfg, args.steps, args.envs, args.threads.unwrap_or(args.envs), args.stages)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        print_table(&[report]);
+        print_table(std::slice::from_ref(&report));
+        if let Some(stages) = &report.stages_us_per_substep {
+            println!(
+                "\nMuJoCo stage       µs/substep (nested: forward ⊃ position ⊃ collision ⊃ broad/narrow)"
+            );
+            for (stage, us) in stages {
+                println!("{stage:<18} {us:>10.1}");
+            }
+        }
     }
     Ok(())
 }

@@ -122,7 +122,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         println!("\nenvironment benchmark (random actions, 1 stick):");
         let reports = [1usize, 2]
             .iter()
-            .map(|&k| bench_env(&cfg, args.bench_steps, k, k))
+            .map(|&k| bench_env(&cfg, args.bench_steps, k, k, false))
             .collect::<Result<Vec<_>, _>>()?;
         super::bench::print_table(&reports);
         println!(

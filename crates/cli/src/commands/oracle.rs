@@ -91,6 +91,11 @@ pub fn stats(args: &StatsArgs) -> Result<()> {
     let lens: Vec<f64> = episodes.iter().map(|e| e.len() as f64).collect();
     let mean = lens.iter().sum::<f64>() / n;
     let std = (lens.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / n).sqrt();
+    // 99th percentile (nearest rank) of the successful episodes' lengths: what a horizon needs.
+    let mut ok_lens: Vec<usize> = ok.iter().map(|e| e.len()).collect();
+    ok_lens.sort_unstable();
+    let rank = ((0.99 * ok_lens.len() as f64).ceil() as usize).checked_sub(1);
+    let p99 = rank.and_then(|i| ok_lens.get(i)).copied().unwrap_or(0);
     let mut agree_steps = 0.0;
     let mut total_steps = 0.0;
     for e in &episodes {
@@ -117,6 +122,7 @@ pub fn stats(args: &StatsArgs) -> Result<()> {
         "length_mean": mean,
         "length_std": std,
         "length_max": lens.iter().cloned().fold(0.0, f64::max),
+        "length_p99_success": p99,
         "tracker_agreement": agree_steps / total_steps.max(1.0),
         "phase_steps_mean": Phase::ALL.iter().map(|p| (p.name().to_string(), serde_json::json!(phase_mean[p.index() as usize]))).collect::<serde_json::Map<_, _>>(),
         "failures": failures.iter().map(|(s, o, p)| serde_json::json!({"seed": s, "order": o, "last_phase": p})).collect::<Vec<_>>(),
@@ -127,7 +133,7 @@ pub fn stats(args: &StatsArgs) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         println!(
-            "oracle, {} stick(s), {} order, {} episodes, seed {}: success {:.1} %, length {:.1} ± {:.1} (max {}), tracker agreement {:.2} %, {:.1} s",
+            "oracle, {} object(s), {} order, {} episodes, seed {}: success {:.1} %, length {:.1} ± {:.1} (max {}, p99 of successes {p99}), tracker agreement {:.2} %, {:.1} s",
             env_cfg.sticks,
             mode.name(),
             episodes.len(),

@@ -138,18 +138,25 @@ fn render_one(
     let p = summary.policies.last()?;
     let dir = out.join("render");
     let source = super::render::Source::Checkpoint(std::path::Path::new(&p.run_dir));
-    let result = super::render::render(source, 1, cfg.eval.seed, super::render::View::default(), &dir, false)
-        .and_then(|r| {
-            let r = r.into_iter().next().context("no episode rendered")?;
-            let info = serde_json::json!({
-                "policy": p.name, "run_dir": p.run_dir, "seed": cfg.eval.seed,
-                "gif": format!("render/{}", r.gif.file_name().map(|n| n.to_string_lossy()).unwrap_or_default()),
-                "steps": r.steps, "success": r.success,
-            });
-            let path = wiresort_io::OwnedFiles::open(&dir, false)?.claim("render.json")?;
-            wiresort_io::atomic_write(&path, serde_json::to_string_pretty(&info)?.as_bytes())?;
-            Ok(r.gif)
+    let result = super::render::render(
+        &source,
+        1,
+        cfg.eval.seed,
+        super::render::View::default(),
+        &dir,
+        false,
+    )
+    .and_then(|r| {
+        let r = r.into_iter().next().context("no episode rendered")?;
+        let info = serde_json::json!({
+            "policy": p.name, "run_dir": p.run_dir, "seed": cfg.eval.seed,
+            "gif": format!("render/{}", r.gif.file_name().map(|n| n.to_string_lossy()).unwrap_or_default()),
+            "steps": r.steps, "success": r.success,
         });
+        let path = wiresort_io::OwnedFiles::open(&dir, false)?.claim("render.json")?;
+        wiresort_io::atomic_write(&path, serde_json::to_string_pretty(&info)?.as_bytes())?;
+        Ok(r.gif)
+    });
     match result {
         Ok(gif) => Some(gif),
         Err(e) => {

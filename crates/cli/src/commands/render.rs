@@ -14,9 +14,10 @@ pub struct RenderArgs {
     /// Render the scripted expert instead (`oracle`; the study's Figure 2).
     #[arg(long, value_parser = ["oracle"])]
     policy: Option<String>,
-    /// Sticks (for `--policy oracle`, default 1; a checkpoint knows its own).
-    #[arg(long, conflicts_with = "checkpoint")]
-    sticks: Option<usize>,
+    /// The task of `--policy oracle` (`--task cables --wires 2`, ...; default one stick); a
+    /// checkpoint knows its own.
+    #[command(flatten)]
+    task: crate::TaskArgs,
     /// Episodes (one GIF each).
     #[arg(long, default_value_t = 1)]
     episodes: usize,
@@ -56,23 +57,29 @@ pub struct Rendered {
 pub fn run(a: &RenderArgs) -> Result<()> {
     let source = match (&a.checkpoint, &a.policy) {
         (Some(d), _) => Source::Checkpoint(d),
-        (None, Some(_)) => Source::Oracle(a.sticks.unwrap_or(1)),
+        (None, Some(_)) => {
+            let mut cfg = a.task.load()?;
+            if a.task.sticks.is_none() && a.task.config.is_none() {
+                cfg.sticks = 1;
+            }
+            Source::Oracle(cfg)
+        }
         (None, None) => bail!("give --checkpoint RUN_DIR or --policy oracle"),
     };
     let view = View { every: a.every, width: a.width, height: a.height };
-    for r in render(source, a.episodes, a.seed, view, &a.out, a.force)? {
+    for r in render(&source, a.episodes, a.seed, view, &a.out, a.force)? {
         println!("{}: {} steps, success {}", r.gif.display(), r.steps, r.success);
     }
     Ok(())
 }
 
 /// What to roll out.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub enum Source<'a> {
     /// A BC or RL run dir.
     Checkpoint(&'a Path),
-    /// The expert with this many sticks.
-    Oracle(usize),
+    /// The expert on this task.
+    Oracle(wiresort_env::EnvConfig),
 }
 
 /// Frame sampling and size.
@@ -97,7 +104,7 @@ impl Default for View {
 /// did not write are refused unless `force`.
 #[cfg(feature = "render")]
 pub fn render(
-    source: Source<'_>,
+    source: &Source<'_>,
     episodes: usize,
     seed: u64,
     view: View,
@@ -108,11 +115,19 @@ pub fn render(
     use wiresort_oracle::Expert;
     use wiresort_policy::Policy;
     let a = view;
-    let sticks = match source {
-        Source::Checkpoint(d) => wiresort_rl::policy::run_sticks(d)?,
-        Source::Oracle(n) => n,
+    let config = match source {
+        Source::Checkpoint(d) => {
+            let sticks = wiresort_rl::policy::run_sticks(d)?;
+            if wiresort_rl::policy::run_layout(d)?.is_wires() {
+                EnvConfig::for_cables(sticks)
+            } else {
+                EnvConfig::for_sticks(sticks)
+            }
+        }
+        Source::Oracle(cfg) => cfg.clone(),
     };
-    let layout = ObsLayout::new(sticks);
+    let sticks = config.sticks;
+    let layout = ObsLayout::for_config(&config);
     let mut policy: Option<Box<dyn Policy>> = match source {
         Source::Checkpoint(d) => Some(wiresort_rl::policy::load_any(d, tch::Device::Cpu, &layout)?),
         Source::Oracle(_) => None,
@@ -127,7 +142,7 @@ pub fn render(
         .map(|[gif, png]| Ok((owned.check(gif)?, owned.check(png)?)))
         .collect::<Result<Vec<_>>>()?;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let mut env = WireSortEnv::new(EnvConfig::for_sticks(sticks))?;
+    let mut env = WireSortEnv::new(config)?;
     let mut renderer = wiresort_sim::render::Renderer::new(env.physics(), a.width, a.height)
         .context("`wiresort render` needs an EGL library (e.g. Debian's libegl1 + libgl1-mesa-dri for software rendering)")?;
     let orders = wiresort_oracle::permutations(sticks);
@@ -191,6 +206,6 @@ fn write_gif(path: &Path, width: usize, height: usize, frames: &[Vec<u8>], delay
 
 /// Without the `render` feature: a clear error.
 #[cfg(not(feature = "render"))]
-pub fn render(_: Source<'_>, _: usize, _: u64, _: View, _: &Path, _: bool) -> Result<Vec<Rendered>> {
+pub fn render(_: &Source<'_>, _: usize, _: u64, _: View, _: &Path, _: bool) -> Result<Vec<Rendered>> {
     bail!("this wiresort was built without the `render` feature (cargo build --release --features render)")
 }
