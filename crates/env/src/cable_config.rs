@@ -59,8 +59,15 @@ pub struct CableTaskConfig {
     pub slot_reach: f64,
     /// Distance between neighbouring slots along y (m), slot 0 on the −y side.
     pub slot_spacing: f64,
-    /// Direction every free end must point in its slot (rad, heading in the table plane).
+    /// Direction the comb points (rad, heading in the table plane): with `slot_fan` 0 every free
+    /// end must point this way in its slot.
     pub slot_yaw: f64,
+    /// How the comb fans out: slot `i` points `slot_yaw + slot_fan·φᵢ`, `φᵢ` the heading from
+    /// wire `i`'s clamp exit to its slot. 0 makes the slots parallel, 1 (the default) radial:
+    /// each slot points straight away from the bundle, and a wire laid in holds little end
+    /// moment that springs it out when released (expert at N = 3, 30 episodes: parallel 50 %,
+    /// 0.75: 70 %, 1: 87 %, 1.5: 70 %; docs/results.md).
+    pub slot_fan: f64,
     /// Keypoints per wire in the observation (evenly spaced by arc length, the tip last).
     pub keypoints: usize,
     /// Range of each wire's total turn from clamp to tip at reset (rad, either sign).
@@ -90,6 +97,7 @@ impl Default for CableTaskConfig {
             slot_reach: 0.985,
             slot_spacing: 0.05,
             slot_yaw: 0.0,
+            slot_fan: 1.0,
             keypoints: 8,
             turn: [1.0, 2.0],
             crossing_fraction: 0.6,
@@ -128,6 +136,13 @@ impl CableTaskConfig {
         [exit[0] + (reach * reach - dy * dy).sqrt(), y]
     }
 
+    /// The direction slot `i` of `n` points (rad): `slot_yaw + slot_fan·φᵢ`.
+    pub fn slot_heading(&self, i: usize, n: usize) -> f64 {
+        let [x, y] = self.slot_xy(i, n);
+        let exit = self.scene(n).exit(i).offset;
+        self.slot_yaw + self.slot_fan * (y - exit[1]).atan2(x - exit[0])
+    }
+
     /// Checks every value for `wires` wires; the error names the field (prefixed `cables.`).
     pub fn validate(&self, wires: usize) -> Result<(), ConfigError> {
         let bad = |field: &str, reason: String| {
@@ -150,6 +165,12 @@ impl CableTaskConfig {
             if !(v.is_finite() && v > 0.0) {
                 return bad(name, format!("{v} must be a positive number"));
             }
+        }
+        if !self.slot_yaw.is_finite() {
+            return bad("slot_yaw", format!("{} must be finite", self.slot_yaw));
+        }
+        if !(0.0..=3.0).contains(&self.slot_fan) {
+            return bad("slot_fan", format!("{} is not in 0..=3", self.slot_fan));
         }
         if !(self.armature.is_finite() && self.armature >= 0.0) {
             return bad("armature", format!("{} must be a non-negative number", self.armature));

@@ -169,7 +169,7 @@ pub fn sample_layout(config: &EnvConfig, seed: u64, attempt: u64) -> Result<Cabl
     let slots: Vec<Pose> = (0..n)
         .map(|i| {
             let [x, y] = c.slot_xy(i, n);
-            Pose { pos: [x, y, scene.exit(i).offset[2]], quat: yaw_quat(c.slot_yaw) }
+            Pose { pos: [x, y, scene.exit(i).offset[2]], quat: yaw_quat(c.slot_heading(i, n)) }
         })
         .collect();
     let mut rng = if attempt == 0 {

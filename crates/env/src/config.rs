@@ -171,8 +171,8 @@ impl EnvConfig {
         }
     }
 
-    /// The heading every object must end at (rad): `goal_yaw` for sticks, `cables.slot_yaw`
-    /// for wires.
+    /// The heading every object must end at (rad): `goal_yaw` for sticks; for wires the comb's
+    /// `cables.slot_yaw` (each slot's own direction, fanned by `slot_fan`, is in its pose).
     pub fn goal_heading(&self) -> f64 {
         match self.task {
             TaskKind::Sticks => self.goal_yaw,

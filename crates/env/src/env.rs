@@ -188,6 +188,8 @@ impl WireSortEnv {
             let lines: Vec<_> = wires.iter().map(|w| w.polyline.clone()).collect();
             let grasps: Vec<_> = wires.iter().map(|w| w.grasp).collect();
             if settled_clear(&lines, &grasps) {
+                // The episode starts from the state's own forward pass, as a restored one does.
+                self.physics.forward();
                 return Ok(());
             }
         }

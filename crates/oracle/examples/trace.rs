@@ -22,6 +22,7 @@ fn main() {
     let mut env = WireSortEnv::new(cfg).expect("env");
     env.reset(seed).expect("reset");
     let mut expert = Expert::for_env(order, env.config());
+    let mut placed = String::new();
     loop {
         let p = env.privileged();
         let v = TaskView::from_privileged(&p, geometry);
@@ -37,7 +38,7 @@ fn main() {
             })
             .collect();
         println!(
-            "{:>3} {:<9} s{} eef ({:+.3},{:+.3},{:.3}) fh {:+.2} stick ({:+.3},{:+.3},{:.3}) yaw {:+.2} w {:.3} a [{}]{others}",
+            "{:>3} {:<9} s{} eef ({:+.3},{:+.3},{:.3}) fh {:+.2} stick ({:+.3},{:+.3},{:.3}) yaw {:+.2} w {:.3} a [{}]{others} placed [{placed}]",
             env.elapsed(),
             s.phase.name(),
             s.active,
@@ -53,6 +54,7 @@ fn main() {
             s.action.0.iter().map(|x| format!("{x:+.2}")).collect::<Vec<_>>().join(" ")
         );
         let out = env.step(&s.action).expect("step");
+        placed = out.info.placed.iter().map(|&p| if p { '1' } else { '0' }).collect();
         if out.done() {
             println!(
                 "done: success {} after {} steps {:?} errors {:?}",

@@ -73,7 +73,7 @@ impl Expert {
     /// options, the first step of a transport picks the one ending closest to the home heading
     /// (the wrist stays within its range); later steps keep to that choice.
     fn carry_turn(&mut self, v: &TaskView, s: usize) -> f64 {
-        let base = v.geometry.wrap(v.goal_yaw - v.sticks[s].yaw);
+        let base = v.geometry.wrap(v.goal_yaws[s] - v.sticks[s].yaw);
         // The equivalent turns: modulo π for a stick, modulo 2π for a wire's end.
         let period = if v.geometry.half_turn_symmetric { PI } else { 2.0 * PI };
         let current = v.finger_heading();

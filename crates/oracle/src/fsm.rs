@@ -115,8 +115,11 @@ impl PhaseMachine {
     /// carry near home.
     pub fn grasp_heading(&self, v: &TaskView, s: usize) -> f64 {
         let home = self.home_heading.unwrap_or_else(|| v.finger_heading());
-        let first =
-            if v.geometry.half_turn_symmetric { home } else { home - wrap_pi(v.goal_yaw - v.sticks[s].yaw) };
+        let first = if v.geometry.half_turn_symmetric {
+            home
+        } else {
+            home - wrap_pi(v.goal_yaws[s] - v.sticks[s].yaw)
+        };
         let reference = self.grasp_ref.unwrap_or(first);
         reference + wrap_half_pi(v.sticks[s].yaw + FRAC_PI_2 - reference)
     }
@@ -130,7 +133,7 @@ impl PhaseMachine {
         let st = &v.sticks[s];
         let g = &v.goals[s];
         let d = ((st.pos[0] - g[0]).powi(2) + (st.pos[1] - g[1]).powi(2) + (st.pos[2] - g[2]).powi(2)).sqrt();
-        d <= v.geometry.pos_tol && v.geometry.wrap(st.yaw - v.goal_yaw).abs() <= v.geometry.yaw_tol
+        d <= v.geometry.pos_tol && v.geometry.wrap(st.yaw - v.goal_yaws[s]).abs() <= v.geometry.yaw_tol
     }
 
     fn next_stick(&self, v: &TaskView) -> Option<usize> {
@@ -242,7 +245,7 @@ impl PhaseMachine {
                     Some(Phase::Approach) // dropped on the way
                 } else {
                     let over = dist_xy(&st.pos, &v.goals[s]) < c.place_xy_tol;
-                    let turned = v.geometry.wrap(v.goal_yaw - st.yaw).abs() < c.yaw_tol;
+                    let turned = v.geometry.wrap(v.goal_yaws[s] - st.yaw).abs() < c.yaw_tol;
                     (over && turned).then_some(Phase::Place)
                 }
             }

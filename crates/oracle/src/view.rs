@@ -75,12 +75,17 @@ impl ObjectGeometry {
 
 /// The grasp point and heading of a wire whose end is at `tip` pointing along `dir`, and the
 /// goal of that point when the end lies at `slot` pointing along `slot_dir`.
-fn wire_object(tip: [f64; 3], dir: [f64; 3], slot: [f64; 3], slot_dir: [f64; 3]) -> (StickView, [f64; 3]) {
+fn wire_object(
+    tip: [f64; 3],
+    dir: [f64; 3],
+    slot: [f64; 3],
+    slot_dir: [f64; 3],
+) -> (StickView, ([f64; 3], f64)) {
     let h = (dir[0] * dir[0] + dir[1] * dir[1]).sqrt().max(1e-9);
     let (ux, uy) = (dir[0] / h, dir[1] / h);
     let pos = [tip[0] - GRASP_FROM_TIP * ux, tip[1] - GRASP_FROM_TIP * uy, tip[2]];
     let goal = [slot[0] - GRASP_FROM_TIP * slot_dir[0], slot[1] - GRASP_FROM_TIP * slot_dir[1], slot[2]];
-    (StickView { pos, yaw: uy.atan2(ux) }, goal)
+    (StickView { pos, yaw: uy.atan2(ux) }, (goal, slot_dir[1].atan2(slot_dir[0])))
 }
 
 /// What the phase machine sees at one step.
@@ -96,8 +101,8 @@ pub struct TaskView {
     pub sticks: Vec<StickView>,
     /// Goal positions.
     pub goals: Vec<[f64; 3]>,
-    /// Goal yaw of every stick (a task constant).
-    pub goal_yaw: f64,
+    /// Goal yaw of every object (the task constant for sticks; each slot's own for wires).
+    pub goal_yaws: Vec<f64>,
     /// The kind of object.
     pub geometry: ObjectGeometry,
 }
@@ -105,26 +110,28 @@ pub struct TaskView {
 impl TaskView {
     /// From privileged simulator state of objects shaped as `geometry`.
     pub fn from_privileged(p: &PrivilegedState, geometry: ObjectGeometry) -> Self {
-        let (sticks, goals) = if p.wires.is_empty() {
+        let (sticks, goals): (Vec<_>, Vec<_>) = if p.wires.is_empty() {
             (
                 p.sticks.iter().map(|s| StickView { pos: s.pos, yaw: heading_of_x_axis(&s.quat) }).collect(),
-                p.goals.iter().map(|g| g.pos).collect(),
+                p.goals.iter().map(|g| (g.pos, p.goal_yaw)).collect(),
             )
         } else {
             p.wires.iter().map(|w| wire_object(w.tip, w.tip_dir, w.slot.pos, w.slot_dir())).unzip()
         };
+        let (goals, goal_yaws) = goals.into_iter().unzip();
         Self {
             eef_pos: p.eef_pos,
             eef_mat: p.eef_mat,
             gripper_width: p.gripper_width,
             sticks,
             goals,
-            goal_yaw: p.goal_yaw,
+            goal_yaws,
             geometry,
         }
     }
 
-    /// From an observation vector laid out by `layout`; `goal_yaw` is the task constant.
+    /// From an observation vector laid out by `layout`; `goal_yaw` is the sticks' task constant
+    /// (wires read their slot's direction from the observation).
     pub fn from_obs(
         obs: &[f32],
         layout: &ObsLayout,
@@ -151,15 +158,18 @@ impl TaskView {
         let n = layout.sticks();
         let mut sticks = Vec::with_capacity(n);
         let mut goals = Vec::with_capacity(n);
+        let mut goal_yaws = Vec::with_capacity(n);
         for i in 0..n {
             if layout.is_wires() {
                 let get = |name: &str| field(&format!("wire{i}_{name}")).map(arr3);
-                let (s, g) =
+                let (s, (g, yaw)) =
                     wire_object(get("end_pos")?, get("end_dir")?, get("slot_pos")?, get("slot_dir")?);
                 sticks.push(s);
                 goals.push(g);
+                goal_yaws.push(yaw);
                 continue;
             }
+            goal_yaws.push(goal_yaw);
             let q = arr4(field(&format!("stick{i}_quat"))?);
             sticks
                 .push(StickView { pos: arr3(field(&format!("stick{i}_pos"))?), yaw: heading_of_x_axis(&q) });
@@ -171,7 +181,7 @@ impl TaskView {
             gripper_width: fingers[0] - fingers[1],
             sticks,
             goals,
-            goal_yaw,
+            goal_yaws,
             geometry,
         })
     }

@@ -437,6 +437,13 @@ impl Physics {
         s
     }
 
+    /// Recomputes what derives from the state (kinematics, accelerations) with `mj_forward`, as
+    /// [`Physics::set_state`] ends: after it, observations read the same as after a restore of
+    /// this state (after a step, MuJoCo's accelerations belong to the step's last substep).
+    pub fn forward(&mut self) {
+        self.data.forward();
+    }
+
     /// Restores a vector from [`Physics::state`] and recomputes derived quantities.
     pub fn set_state(&mut self, state: &[f64]) -> Result<(), SimError> {
         let n = self.state_len();

@@ -7,6 +7,26 @@ use mujoco_rs::renderer::MjRenderer;
 use crate::error::SimError;
 use crate::physics::Physics;
 
+/// Where a free camera looks from: MuJoCo's `mjvCamera` look-at point (m), distance (m),
+/// azimuth and elevation (degrees).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ViewPoint {
+    pub lookat: [f64; 3],
+    pub distance: f64,
+    pub azimuth: f64,
+    pub elevation: f64,
+}
+
+impl ViewPoint {
+    /// The whole table from the front, the arm behind it (the stick task).
+    pub const TABLE_FRONT: ViewPoint =
+        ViewPoint { lookat: [0.0, 0.0, 0.85], distance: 1.35, azimuth: 180.0, elevation: -35.0 };
+    /// Closer and steeper, from the front and the side, on the clamp-to-comb strip where the
+    /// wires lie (a 2.75 mm wire is a few pixels wide from the front view).
+    pub const WIRES: ViewPoint =
+        ViewPoint { lookat: [-0.07, 0.0, 0.8], distance: 0.8, azimuth: 90.0, elevation: -50.0 };
+}
+
 /// An offscreen renderer for one scene.
 pub struct Renderer {
     inner: MjRenderer,
@@ -21,15 +41,15 @@ impl std::fmt::Debug for Renderer {
 }
 
 impl Renderer {
-    /// A `width × height` renderer for `physics`'s model, looking at the table from the front.
-    pub fn new(physics: &Physics, width: usize, height: usize) -> Result<Self, SimError> {
+    /// A `width × height` renderer for `physics`'s model, looking from `view`.
+    pub fn new(physics: &Physics, width: usize, height: usize, view: ViewPoint) -> Result<Self, SimError> {
         let mut inner = MjRenderer::new(physics.model(), width, height, 0)
             .map_err(|e| SimError::Render(format!("cannot open an offscreen OpenGL context (EGL): {e}")))?;
         let mut cam = mujoco_rs::wrappers::MjvCamera::new_free(physics.model());
-        cam.lookat = [0.0, 0.0, 0.85];
-        cam.distance = 1.35;
-        cam.azimuth = 180.0;
-        cam.elevation = -35.0;
+        cam.lookat = view.lookat;
+        cam.distance = view.distance;
+        cam.azimuth = view.azimuth;
+        cam.elevation = view.elevation;
         inner.set_camera(cam);
         Ok(Self { inner, width, height })
     }

@@ -123,6 +123,7 @@ pub fn stats(args: &StatsArgs) -> Result<()> {
         "length_std": std,
         "length_max": lens.iter().cloned().fold(0.0, f64::max),
         "length_p99_success": p99,
+        "successful_lengths": ok_lens,
         "tracker_agreement": agree_steps / total_steps.max(1.0),
         "phase_steps_mean": Phase::ALL.iter().map(|p| (p.name().to_string(), serde_json::json!(phase_mean[p.index() as usize]))).collect::<serde_json::Map<_, _>>(),
         "failures": failures.iter().map(|(s, o, p)| serde_json::json!({"seed": s, "order": o, "last_phase": p})).collect::<Vec<_>>(),

@@ -62,7 +62,7 @@ pub fn run(a: &RenderArgs) -> Result<()> {
             if a.task.sticks.is_none() && a.task.config.is_none() {
                 cfg.sticks = 1;
             }
-            Source::Oracle(cfg)
+            Source::Oracle(Box::new(cfg))
         }
         (None, None) => bail!("give --checkpoint RUN_DIR or --policy oracle"),
     };
@@ -79,7 +79,7 @@ pub enum Source<'a> {
     /// A BC or RL run dir.
     Checkpoint(&'a Path),
     /// The expert on this task.
-    Oracle(wiresort_env::EnvConfig),
+    Oracle(Box<wiresort_env::EnvConfig>),
 }
 
 /// Frame sampling and size.
@@ -124,7 +124,7 @@ pub fn render(
                 EnvConfig::for_sticks(sticks)
             }
         }
-        Source::Oracle(cfg) => cfg.clone(),
+        Source::Oracle(cfg) => cfg.as_ref().clone(),
     };
     let sticks = config.sticks;
     let layout = ObsLayout::for_config(&config);
@@ -142,8 +142,12 @@ pub fn render(
         .map(|[gif, png]| Ok((owned.check(gif)?, owned.check(png)?)))
         .collect::<Result<Vec<_>>>()?;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let view_point = match config.task {
+        wiresort_env::TaskKind::Sticks => wiresort_sim::render::ViewPoint::TABLE_FRONT,
+        wiresort_env::TaskKind::Cables => wiresort_sim::render::ViewPoint::WIRES,
+    };
     let mut env = WireSortEnv::new(config)?;
-    let mut renderer = wiresort_sim::render::Renderer::new(env.physics(), a.width, a.height)
+    let mut renderer = wiresort_sim::render::Renderer::new(env.physics(), a.width, a.height, view_point)
         .context("`wiresort render` needs an EGL library (e.g. Debian's libegl1 + libgl1-mesa-dri for software rendering)")?;
     let orders = wiresort_oracle::permutations(sticks);
     let mut done = Vec::new();
