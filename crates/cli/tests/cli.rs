@@ -270,6 +270,19 @@ fn train_bc_and_dpfm_then_eval_smoke() {
         assert_eq!(v["episodes"], 2);
         assert_eq!(v, stdout_json(&wiresort(&eval)), "same seed, same numbers");
     }
+    // The checkpoint knows its task: another task or object count is refused by name.
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("checkpoint.json")).unwrap()).unwrap();
+    assert_eq!(meta["env"]["sticks"], 1, "the task is stored");
+    let r = run.to_str().unwrap();
+    for (extra, says) in [
+        (&["--task", "cables"][..], "trained on the sticks task"),
+        (&["--sticks", "2"][..], "trained for 1 object"),
+    ] {
+        let o = wiresort(&[&["eval", "--checkpoint", r, "--episodes", "1"][..], extra].concat());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(says), "{extra:?}: {err}");
+    }
     // Training into a finished run needs --resume; resuming a finished run is a no-op.
     let o = wiresort(&dpfm);
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--resume"));
@@ -281,6 +294,24 @@ fn train_bc_and_dpfm_then_eval_smoke() {
     let o =
         stdout_json(&wiresort(&["eval", "--policy", "oracle", "--sticks", "1", "--episodes", "2", "--json"]));
     assert_eq!(o["success_rate"], 1.0);
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn wire_demos_train_a_policy_that_evaluates_on_the_wire_task() {
+    let dir = temp_dir("wires");
+    let data = dir.join("w.h5");
+    let run = dir.join("run");
+    let (d, r) = (data.to_str().unwrap(), run.to_str().unwrap());
+    let o = wiresort(&["collect", "--task", "cables", "--wires", "1", "--episodes", "1", "--out", d]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = wiresort(&["train", "bc", "--dataset", d, "--out", r, "--epochs", "1", "--threads", "1"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // No --task needed: the checkpoint evaluates on the wire task it was trained on.
+    let v = stdout_json(&wiresort(&["eval", "--checkpoint", r, "--episodes", "1", "--json"]));
+    assert_eq!(v["episodes"], 1, "{v}");
+    let o = wiresort(&["eval", "--checkpoint", r, "--episodes", "1", "--task", "sticks"]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("trained on the cables task"));
     std::fs::remove_dir_all(dir).ok();
 }
 

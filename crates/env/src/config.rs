@@ -143,6 +143,13 @@ impl EnvConfig {
         100 + 150 * wires
     }
 
+    /// The task a policy trained on observations laid out as `layout` was trained on, for
+    /// checkpoints written before they stored their task: the default sticks or wires config
+    /// with the layout's object count.
+    pub fn for_layout(layout: &crate::ObsLayout) -> Self {
+        if layout.is_wires() { Self::for_cables(layout.sticks()) } else { Self::for_sticks(layout.sticks()) }
+    }
+
     /// The default configuration of the wire task with `wires` wires.
     pub fn for_cables(wires: usize) -> Self {
         Self {

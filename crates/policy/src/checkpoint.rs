@@ -43,6 +43,10 @@ pub struct CheckpointMeta {
     pub action_norm: Normalizer,
     /// Observation index map the policy was trained on.
     pub obs_layout: ObsLayout,
+    /// The task the policy was trained on (the dataset's resolved env config); absent in
+    /// checkpoints written before it was stored (see [`CheckpointMeta::task`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub env: Option<wiresort_env::EnvConfig>,
     /// Goal yaw of the task (the phase tracker needs it).
     pub goal_yaw: f64,
     /// Stick order the phase tracker assumes (`Some` for fixed-order data, `None` to infer).
@@ -75,6 +79,7 @@ impl CheckpointMeta {
             input_norm,
             action_norm,
             obs_layout: m.obs_layout.clone(),
+            env: Some(m.env_config.clone()),
             goal_yaw: m.env_config.goal_yaw,
             tracker_order: (m.order_mode == OrderMode::Fixed.name())
                 .then(|| (0..m.env_config.sticks).collect()),
@@ -84,6 +89,13 @@ impl CheckpointMeta {
             valid_loss: f64::INFINITY,
             wiresort_version: env!("CARGO_PKG_VERSION").to_string(),
         })
+    }
+}
+
+impl CheckpointMeta {
+    /// The task the policy was trained on (older checkpoints: the default task of its layout).
+    pub fn task(&self) -> wiresort_env::EnvConfig {
+        self.env.clone().unwrap_or_else(|| wiresort_env::EnvConfig::for_layout(&self.obs_layout))
     }
 }
 

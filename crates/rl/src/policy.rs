@@ -47,12 +47,22 @@ pub struct RlPolicyMeta {
     pub action_norm: Normalizer,
     /// Observation layout.
     pub obs_layout: ObsLayout,
+    /// The task the policy was trained on; absent in runs written before it was stored.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub env: Option<wiresort_env::EnvConfig>,
     /// Whether `base/` holds a base checkpoint.
     pub has_base: bool,
     /// Env steps of training behind these weights.
     pub env_steps: u64,
     /// wiresort version that wrote it.
     pub wiresort_version: String,
+}
+
+impl RlPolicyMeta {
+    /// The task the policy was trained on (older runs: the default task of its layout).
+    pub fn task(&self) -> wiresort_env::EnvConfig {
+        self.env.clone().unwrap_or_else(|| wiresort_env::EnvConfig::for_layout(&self.obs_layout))
+    }
 }
 
 /// Whether `dir` holds an RL policy.
@@ -71,15 +81,15 @@ pub fn load_any(dir: &Path, device: Device, layout: &ObsLayout) -> Result<Box<dy
 
 /// The stick count a run dir's policy was trained for (RL or BC).
 pub fn run_sticks(dir: &Path) -> Result<usize, RlError> {
-    Ok(run_layout(dir)?.sticks())
+    Ok(run_task(dir)?.sticks)
 }
 
-/// The observation layout a BC or RL run dir was trained on.
-pub fn run_layout(dir: &Path) -> Result<wiresort_env::ObsLayout, RlError> {
+/// The task a BC or RL run dir was trained on.
+pub fn run_task(dir: &Path) -> Result<wiresort_env::EnvConfig, RlError> {
     if is_rl_run(dir) {
-        Ok(load_meta(dir)?.obs_layout)
+        Ok(load_meta(dir)?.task())
     } else {
-        Ok(wiresort_policy::checkpoint::load_meta(dir)?.obs_layout)
+        Ok(wiresort_policy::checkpoint::load_meta(dir)?.task())
     }
 }
 

@@ -329,6 +329,7 @@ pub fn train(
         obs_norm: offline.obs_norm.clone(),
         action_norm: action_norm.clone(),
         obs_layout: layout.clone(),
+        env: Some(env_cfg.clone()),
         has_base: base_dir.is_some(),
         env_steps: 0,
         wiresort_version: env!("CARGO_PKG_VERSION").into(),

@@ -372,27 +372,42 @@ pub fn dpfm(args: &TrainDpfmArgs) -> Result<()> {
 pub fn checkpoint_task(
     task: &TaskArgs,
     dir: &std::path::Path,
-    sticks: usize,
+    trained: wiresort_env::EnvConfig,
 ) -> Result<wiresort_env::EnvConfig> {
+    let sticks = trained.sticks;
+    if let Some(t) = task.task.map(wiresort_env::TaskKind::from).filter(|&t| t != trained.task) {
+        bail!(
+            "--task {} contradicts {}: it was trained on the {} task; leave --task out",
+            t.name(),
+            dir.display(),
+            trained.task.name()
+        );
+    }
     if let Some(n) = task.sticks.filter(|&n| n != sticks) {
         bail!(
-            "--sticks {n} contradicts {}: it was trained for {sticks} stick(s); leave --sticks out",
+            "--sticks {n} contradicts {}: it was trained for {sticks} object(s); leave --sticks out",
             dir.display()
         );
     }
     if let Some(c) = &task.config {
         let cfg = task.load()?;
-        if cfg.sticks != sticks {
+        let (want, got) =
+            (wiresort_env::ObsLayout::for_config(&trained), wiresort_env::ObsLayout::for_config(&cfg));
+        if cfg.task != trained.task || got != want {
             bail!(
-                "--config {} has {} stick(s), but {} was trained for {sticks}",
+                "--config {} describes the {} task with {} object(s) ({} observation values), but {} was trained on the {} task with {sticks} ({})",
                 c.display(),
+                cfg.task.name(),
                 cfg.sticks,
-                dir.display()
+                got.dim(),
+                dir.display(),
+                trained.task.name(),
+                want.dim()
             );
         }
         return Ok(cfg);
     }
-    Ok(wiresort_env::EnvConfig::for_sticks(sticks))
+    Ok(trained)
 }
 
 /// Evaluates a checkpoint or the expert.
@@ -406,7 +421,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
             if args.exec.is_some() || args.euler_steps.is_some() || args.noise.is_some() {
                 bail!("--exec/--euler-steps/--noise apply to DPFM checkpoints, not to RL runs");
             }
-            let cfg = checkpoint_task(&args.task, dir, meta.obs_layout.sticks())?;
+            let cfg = checkpoint_task(&args.task, dir, meta.task())?;
             (
                 cfg,
                 format!(
@@ -420,7 +435,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         }
         (Some(dir), _) => {
             let meta = wiresort_policy::checkpoint::load_meta(dir)?;
-            let cfg = checkpoint_task(&args.task, dir, meta.obs_layout.sticks())?;
+            let cfg = checkpoint_task(&args.task, dir, meta.task())?;
             let overrides = match (args.exec, args.euler_steps, args.noise) {
                 (None, None, None) => String::new(),
                 (e, i, n) => format!(

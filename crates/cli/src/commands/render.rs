@@ -111,19 +111,12 @@ pub fn render(
     out: &Path,
     force: bool,
 ) -> Result<Vec<Rendered>> {
-    use wiresort_env::{Action, EnvConfig, ObsLayout, WireSortEnv};
+    use wiresort_env::{Action, ObsLayout, WireSortEnv};
     use wiresort_oracle::Expert;
     use wiresort_policy::Policy;
     let a = view;
     let config = match source {
-        Source::Checkpoint(d) => {
-            let sticks = wiresort_rl::policy::run_sticks(d)?;
-            if wiresort_rl::policy::run_layout(d)?.is_wires() {
-                EnvConfig::for_cables(sticks)
-            } else {
-                EnvConfig::for_sticks(sticks)
-            }
-        }
+        Source::Checkpoint(d) => wiresort_rl::policy::run_task(d)?,
         Source::Oracle(cfg) => cfg.as_ref().clone(),
     };
     let sticks = config.sticks;
