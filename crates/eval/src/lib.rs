@@ -12,7 +12,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 use wiresort_env::rng::derive_seed;
 use wiresort_env::{EnvConfig, EnvError, WireSortEnv};
-use wiresort_oracle::{Expert, ObjectGeometry, OracleConfig, PhaseTracker};
+use wiresort_oracle::{Expert, OracleConfig, PhaseTracker};
 use wiresort_policy::{Policy, PolicyError};
 
 /// Errors of evaluation.
@@ -101,7 +101,7 @@ fn run_episode(
         Actor::Oracle(orders) => {
             let order =
                 orders.get(index % orders.len().max(1)).cloned().unwrap_or_else(|| (0..cfg.sticks).collect());
-            Some(Expert::new(oracle_cfg, order, ObjectGeometry::of(&cfg)))
+            Some(Expert::for_episode(&order, env))
         }
         Actor::Learned(p) => {
             // The policy's own noise (action-chunk sampling) follows the episode's reset seed.

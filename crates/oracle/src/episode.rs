@@ -83,6 +83,13 @@ impl Episode {
     }
 }
 
+/// The order the expert follows from the state `env` was just reset to: `planned`, repaired so
+/// that a wire lying on another where they cross is moved first (pulling the lower one would
+/// drag it); sticks keep the plan.
+pub fn episode_order(planned: &[usize], env: &WireSortEnv) -> Vec<usize> {
+    physical_order(planned, &on_top_pairs(&env.wires()))
+}
+
 /// The order closest to `planned` in which every `(a, b)` of `before` has `a` ahead of `b`: at
 /// each place, the first object of `planned` that nothing left unplaced must precede (when the
 /// constraints form a cycle, as for wires braided over and under each other, the planned one).
@@ -110,9 +117,7 @@ pub fn run_expert(
         return Err(OracleError::BadOrder { order: plan.order.clone(), sticks: n });
     }
     let first_obs = env.reset(plan.seed)?;
-    // Wires: a wire lying on another must be moved first (pulling the lower one would drag it);
-    // the planned order is kept wherever the layout allows it.
-    let order = physical_order(&plan.order, &on_top_pairs(&env.wires()));
+    let order = episode_order(&plan.order, env);
     let mut expert = Expert::new(cfg.clone(), order.clone(), ObjectGeometry::of(env.config()));
     let mut ep = Episode {
         seed: plan.seed,

@@ -56,6 +56,12 @@ impl Expert {
         Self::new(OracleConfig::for_task(env.task), order, ObjectGeometry::of(env))
     }
 
+    /// The expert for the episode `env` was just reset to, handling the objects in `planned`
+    /// order where the layout allows it ([`crate::episode::episode_order`]).
+    pub fn for_episode(planned: &[usize], env: &wiresort_env::WireSortEnv) -> Self {
+        Self::for_env(crate::episode::episode_order(planned, env), env.config())
+    }
+
     /// Whether every stick has been handled.
     pub fn complete(&self) -> bool {
         self.fsm.complete()

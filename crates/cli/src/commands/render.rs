@@ -152,7 +152,7 @@ pub fn render(
                 p.reset(wiresort_env::rng::derive_seed(seed, "policy_noise", &[]));
                 None
             }
-            None => Some(Expert::for_env(orders[ep % orders.len()].clone(), env.config())),
+            None => Some(Expert::for_episode(&orders[ep % orders.len()], &env)),
         };
         let mut frames = vec![renderer.frame(env.physics_mut())?];
         let mut t = 0usize;
