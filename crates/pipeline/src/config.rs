@@ -1,6 +1,7 @@
 //! Pipeline configs: typed, with the embedded `quick`, `n1`, `n2`.
 
 use serde::{Deserialize, Serialize};
+use wiresort_env::TaskKind;
 use wiresort_oracle::OrderMode;
 use wiresort_policy::{BcConfig, DpfmConfig};
 use wiresort_rl::RlConfig;
@@ -8,10 +9,12 @@ use wiresort_rl::RlConfig;
 use crate::PipelineError;
 
 /// The embedded configs by name.
-pub const EMBEDDED: [(&str, &str); 3] = [
+pub const EMBEDDED: [(&str, &str); 5] = [
     ("quick", include_str!("../configs/quick.json")),
     ("n1", include_str!("../configs/n1.json")),
     ("n2", include_str!("../configs/n2.json")),
+    ("cables1", include_str!("../configs/cables1.json")),
+    ("cables2", include_str!("../configs/cables2.json")),
 ];
 
 /// A whole pipeline.
@@ -22,7 +25,10 @@ pub struct PipelineConfig {
     pub name: String,
     /// What the run is, printed at the start and in the report (its data and training budgets).
     pub label: String,
-    /// Sticks.
+    /// The task (`sticks` when left out; `cables` for wires, with their default config).
+    #[serde(default, skip_serializing_if = "TaskKind::is_sticks")]
+    pub task: TaskKind,
+    /// Objects (sticks, or wires with `"task": "cables"`).
     pub sticks: usize,
     /// Run seed: every stage derives its own from it.
     pub seed: u64,

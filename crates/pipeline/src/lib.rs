@@ -233,7 +233,10 @@ pub fn run(
         write_atomic(&dir.join(PIPELINE_JSON), resolved.as_bytes())?;
     }
     let mut r = Runner { dir: dir.to_path_buf(), obs };
-    let env = EnvConfig::for_sticks(cfg.sticks);
+    let env = match cfg.task {
+        wiresort_env::TaskKind::Sticks => EnvConfig::for_sticks(cfg.sticks),
+        wiresort_env::TaskKind::Cables => EnvConfig::for_cables(cfg.sticks),
+    };
     let env_json = serde_json::to_value(&env).expect("JSON");
     // Collect.
     let c = &cfg.collect;
