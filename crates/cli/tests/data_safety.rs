@@ -208,11 +208,11 @@ fn trainers_write_only_into_new_empty_or_their_own_run_dirs() {
 
     // Evaluation: options that contradict the checkpoint are refused, not overridden.
     let err = refused(&wiresort(&["eval", "--checkpoint", s(&run), "--sticks", "2", "--episodes", "1"]));
-    assert!(err.contains("--sticks 2") && err.contains("1 stick"), "{err}");
+    assert!(err.contains("--sticks 2") && err.contains("1 object"), "{err}");
     let cfg = d.join("two.json");
     std::fs::write(&cfg, r#"{"sticks": 2}"#).unwrap();
     let err = refused(&wiresort(&["eval", "--checkpoint", s(&run), "--config", s(&cfg), "--episodes", "1"]));
-    assert!(err.contains("two.json") && err.contains("2 stick"), "{err}");
+    assert!(err.contains("two.json") && err.contains("2 object"), "{err}");
     let err = refused(&wiresort(&["eval", "--checkpoint", s(&run), "--order", "random", "--episodes", "1"]));
     assert!(err.contains("--order"), "{err}");
     ok(&wiresort(&["eval", "--checkpoint", s(&run), "--sticks", "1", "--episodes", "1"]));

@@ -56,6 +56,11 @@ pub struct Rendered {
 /// Renders the episodes.
 pub fn run(a: &RenderArgs) -> Result<()> {
     let source = match (&a.checkpoint, &a.policy) {
+        (Some(_), _) if a.task.task.is_some() || a.task.sticks.is_some() || a.task.config.is_some() => {
+            bail!(
+                "--task, --sticks and --config choose the expert's task; a checkpoint renders on the task it was trained on"
+            )
+        }
         (Some(d), _) => Source::Checkpoint(d),
         (None, Some(_)) => {
             let mut cfg = a.task.load()?;
