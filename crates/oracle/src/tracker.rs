@@ -27,8 +27,7 @@ pub struct PhaseTracker {
 impl PhaseTracker {
     /// A tracker for observations laid out by `layout`. `order`: `Some` for a known stick order
     /// (fixed-order tasks), `None` to infer the active stick from the motion of the hand.
-    /// `geometry`: the objects' shape (see [`ObjectGeometry::of`], or
-    /// [`ObjectGeometry::for_layout`] when only the layout is known).
+    /// `geometry`: the objects' shape (see [`ObjectGeometry::of`]).
     pub fn new(
         cfg: OracleConfig,
         layout: ObsLayout,

@@ -60,13 +60,6 @@ impl ObjectGeometry {
         }
     }
 
-    /// The objects of the default configuration of the task `layout` observes (sticks, or the
-    /// default wire), for callers that know only the layout (a checkpoint).
-    pub fn for_layout(layout: &ObsLayout) -> Self {
-        let n = layout.sticks().max(1);
-        Self::of(&if layout.is_wires() { EnvConfig::for_cables(n) } else { EnvConfig::for_sticks(n) })
-    }
-
     /// An angle error wrapped by the object's symmetry: to (−π/2, π/2] or (−π, π].
     pub fn wrap(&self, a: f64) -> f64 {
         if self.half_turn_symmetric { wrap_half_pi(a) } else { wrap_pi(a) }

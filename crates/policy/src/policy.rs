@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use tch::{Device, Kind, Tensor, nn, nn::Module};
 use wiresort_env::TaskKind;
-use wiresort_oracle::{ObjectGeometry, OracleConfig, PhaseTracker, context_one_hot};
+use wiresort_oracle::{OracleConfig, PhaseTracker, context_one_hot};
 
 use crate::checkpoint::{CheckpointMeta, ModelConfig, load_meta, weights_path};
 use crate::condition::Condition;
@@ -52,19 +52,13 @@ impl InputPipeline {
     /// Restarts the phase tracker.
     pub fn reset(&mut self) {
         self.tracker = (self.meta.condition == Condition::ObsPhase).then(|| {
-            let geometry = ObjectGeometry::for_layout(&self.meta.obs_layout);
-            let cfg = OracleConfig::for_task(if self.meta.obs_layout.is_wires() {
-                TaskKind::Cables
-            } else {
-                TaskKind::Sticks
-            });
-            PhaseTracker::new(
-                cfg,
-                self.meta.obs_layout.clone(),
-                self.meta.goal_yaw,
-                geometry,
-                self.meta.tracker_order.clone(),
-            )
+            // The tracker of the task the policy was trained on (its object geometry included;
+            // the stick goal yaw as recorded, for checkpoints older than the stored task).
+            let mut task = self.meta.task();
+            if task.task == TaskKind::Sticks {
+                task.goal_yaw = self.meta.goal_yaw;
+            }
+            PhaseTracker::for_env(OracleConfig::for_task(task.task), &task, self.meta.tracker_order.clone())
         });
     }
 
