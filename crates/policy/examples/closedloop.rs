@@ -8,7 +8,7 @@
 use std::path::PathBuf;
 
 use wiresort_env::ObsLayout;
-use wiresort_env::{Action, EnvConfig, WireSortEnv};
+use wiresort_env::{Action, WireSortEnv};
 use wiresort_oracle::{OracleConfig, PhaseTracker};
 use wiresort_policy::load_policy;
 
@@ -21,11 +21,11 @@ fn main() {
     let dir = PathBuf::from(&a[0]);
     let arg = |i: usize, d: u64| a.get(i).and_then(|s| s.parse().ok()).unwrap_or(d);
     let (seed, every, steps) = (arg(1, 0), arg(2, 5) as usize, arg(3, 500) as usize);
-    let sticks = wiresort_policy::checkpoint::load_meta(&dir).expect("checkpoint").obs_layout.sticks();
-    let mut p = load_policy(&dir, tch::Device::Cpu, &ObsLayout::new(sticks)).expect("checkpoint");
-    let cfg = EnvConfig::for_sticks(sticks);
+    // The task the checkpoint was trained on (sticks or wires).
+    let cfg = wiresort_policy::checkpoint::load_meta(&dir).expect("checkpoint").task();
+    let mut p = load_policy(&dir, tch::Device::Cpu, &ObsLayout::for_config(&cfg)).expect("checkpoint");
     let mut env = WireSortEnv::new(cfg.clone()).expect("env");
-    let mut tracker = PhaseTracker::for_env(OracleConfig::default(), &cfg, None);
+    let mut tracker = PhaseTracker::for_env(OracleConfig::for_task(cfg.task), &cfg, None);
     let mut obs = env.reset(seed).expect("reset");
     p.reset(0);
     for t in 0..steps {
@@ -33,11 +33,17 @@ fn main() {
         let act = p.act(&obs).expect("act");
         let s = env.privileged();
         if t % every == 0 {
-            let st: Vec<String> = s
+            let mut st: Vec<String> = s
                 .sticks
                 .iter()
                 .map(|k| format!("({:+.3},{:+.3},{:.3} {:+.2})", k.pos[0], k.pos[1], k.pos[2], yaw(k.quat)))
                 .collect();
+            st.extend(s.wires.iter().map(|w| {
+                format!(
+                    "(grasp {:+.3},{:+.3},{:.4} {:+.2})",
+                    w.grasp[0], w.grasp[1], w.grasp[2], w.grasp_heading
+                )
+            }));
             println!(
                 "{t:>3} eef ({:+.3},{:+.3},{:.3} {:+.2}) w {:.3} {} s{active} sticks {} a [{}]",
                 s.eef_pos[0],
