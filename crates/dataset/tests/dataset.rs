@@ -99,7 +99,7 @@ fn wire_demos_are_byte_identical_whatever_the_workers_and_replay_exactly() {
     assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
     let f = DemoFile::open(&a).unwrap();
     assert!(f.meta().obs_layout.is_wires());
-    assert_eq!(f.meta().obs_layout.dim(), 50 + 40 * 2);
+    assert_eq!(f.meta().obs_layout.dim(), 50 + 37 * 2);
     let r = replay(&f, 1).unwrap();
     assert_eq!((r.max_obs_deviation, r.max_state_deviation), (0.0, 0.0), "every cable body is in the state");
     assert!(r.success_matches);

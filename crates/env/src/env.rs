@@ -359,14 +359,10 @@ impl WireSortEnv {
             }
             TaskKind::Cables => {
                 let k = self.config.cable_task().keypoints;
-                let eef = p.eef_pos();
                 for w in wires {
                     o.extend(w.keypoints(k).into_iter().flatten());
                     o.extend_from_slice(&w.tip);
                     o.extend_from_slice(&w.tip_dir);
-                    // The end relative to the grip site (robosuite's `gripper_to_cube_pos`): the
-                    // grasp needs millimetres, a small difference of two large coordinates.
-                    o.extend((0..3).map(|j| w.tip[j] - eef[j]));
                     o.extend_from_slice(&w.slot.pos);
                     o.extend_from_slice(&w.slot_dir());
                     o.push(if task::placed(&w.error(), &self.config) { 1.0 } else { 0.0 });

@@ -83,7 +83,6 @@ impl ObsLayout {
                 push(format!("wire{i}_keypoints"), 3 * keypoints);
                 push(format!("wire{i}_end_pos"), 3);
                 push(format!("wire{i}_end_dir"), 3);
-                push(format!("wire{i}_end_from_eef"), 3);
                 push(format!("wire{i}_slot_pos"), 3);
                 push(format!("wire{i}_slot_dir"), 3);
                 push(format!("wire{i}_placed"), 1);

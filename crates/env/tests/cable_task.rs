@@ -52,7 +52,7 @@ fn an_unstable_cable_is_refused_at_reset_with_the_field_named() {
 #[test]
 fn observations_follow_the_index_map_and_resets_are_seeded_and_settled() {
     let mut env = WireSortEnv::new(EnvConfig::for_cables(2)).unwrap();
-    assert_eq!(env.obs_dim(), 50 + 2 * (3 * 8 + 16));
+    assert_eq!(env.obs_dim(), 50 + 2 * (3 * 8 + 13));
     let a = env.reset(5).unwrap();
     let state = env.sim_state();
     let p = env.privileged();
@@ -63,12 +63,9 @@ fn observations_follow_the_index_map_and_resets_are_seeded_and_settled() {
     for (i, w) in p.wires.iter().enumerate() {
         let tip = &a[map.range(&format!("wire{i}_end_pos")).unwrap()];
         let keys = &a[map.range(&format!("wire{i}_keypoints")).unwrap()];
-        let rel = &a[map.range(&format!("wire{i}_end_from_eef")).unwrap()];
-        let eef = &a[map.range("eef_pos").unwrap()];
         for k in 0..3 {
             assert!((tip[k] as f64 - w.tip[k]).abs() < 1e-6);
             assert!((keys[21 + k] - tip[k]).abs() < 1e-6, "the last keypoint is the tip");
-            assert!((rel[k] - (tip[k] - eef[k])).abs() < 1e-6, "the end seen from the grip site");
         }
         // Settled: resting on the table (axis at one radius), at rest, not at its slot.
         assert!((w.tip[2] - 0.8 - 0.001375).abs() < 0.003, "tip height {}", w.tip[2]);
