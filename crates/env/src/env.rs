@@ -246,10 +246,10 @@ impl WireSortEnv {
             }
         }
         let divergence = result.err().map(|d| d.to_string() + &self.taut_wires());
-        let length = self.config.cable_task().length;
-        let taut = if divergence.is_some() {
+        let taut = if divergence.is_some() || wires.is_empty() {
             Vec::new()
         } else {
+            let length = self.config.cable_task().length;
             (0..wires.len()).filter(|&i| wires[i].chord() >= TAUT_FRACTION * length).collect()
         };
         let obs = if divergence.is_some() {
