@@ -102,21 +102,11 @@ impl WireMaterial {
     /// bending independently, `7·E_Cu·πd⁴/64` with `E_Cu` = 117 GPa (the PVC jacket adds 4 %),
     /// torsion `E·I/(1 + ν)` with ν = 0.3, mass of copper (8,960 kg/m³) and PVC (1,400 kg/m³).
     pub fn hookup_22awg() -> Self {
-        let strands = 7.0;
-        let d: f64 = 0.254e-3;
-        let e_copper = 117e9;
-        let strand_i = std::f64::consts::PI * d.powi(4) / 64.0;
         let r_out: f64 = 0.8e-3;
-        let copper_area = strands * std::f64::consts::PI * d * d / 4.0;
-        let jacket_area = std::f64::consts::PI * r_out * r_out - copper_area;
-        let ei = strands * e_copper * strand_i;
-        Self {
-            radius: r_out,
-            bending_stiffness: ei,
-            torsional_stiffness: ei / 1.3,
-            linear_density: copper_area * 8960.0 + jacket_area * 1400.0,
-            friction: 0.5,
-        }
+        // The jacket fills the section around the strands; its stiffness is left out (4 %).
+        Self::stranded_pvc(7.0, r_out, |copper_area| {
+            (std::f64::consts::PI * r_out * r_out - copper_area, 0.0)
+        })
     }
 
     /// PVC-insulated stranded copper hook-up wire, UL 1015 18 AWG (16 × 0.254 mm strands,
@@ -127,13 +117,22 @@ impl WireMaterial {
     /// a parallel gripper can pinch off a table: the pads hold it 1.4 mm below its axis.
     pub fn ul1015_18awg() -> Self {
         use std::f64::consts::PI;
-        let strands = 16.0;
+        let (r_out, r_core): (f64, f64) = (1.375e-3, 0.585e-3);
+        Self::stranded_pvc(16.0, r_out, |_| {
+            (PI * (r_out * r_out - r_core * r_core), 20e6 * PI * (r_out.powi(4) - r_core.powi(4)) / 4.0)
+        })
+    }
+
+    /// `strands` × 0.254 mm copper strands bending independently (E = 117 GPa) in a PVC jacket
+    /// of outer radius `r_out`; `jacket(copper area)` gives the jacket's area (m²) and bending
+    /// stiffness (N·m²). Torsion `EI/(1 + ν)`, ν = 0.3; copper 8,960 and PVC 1,400 kg/m³;
+    /// friction 0.5 (PVC on steel or rubber).
+    fn stranded_pvc(strands: f64, r_out: f64, jacket: impl FnOnce(f64) -> (f64, f64)) -> Self {
+        use std::f64::consts::PI;
         let d: f64 = 0.254e-3;
-        let r_out: f64 = 1.375e-3;
-        let r_core: f64 = 0.585e-3;
         let copper_area = strands * PI * d * d / 4.0;
-        let jacket_area = PI * (r_out * r_out - r_core * r_core);
-        let ei = strands * 117e9 * PI * d.powi(4) / 64.0 + 20e6 * PI * (r_out.powi(4) - r_core.powi(4)) / 4.0;
+        let (jacket_area, jacket_ei) = jacket(copper_area);
+        let ei = strands * 117e9 * PI * d.powi(4) / 64.0 + jacket_ei;
         Self {
             radius: r_out,
             bending_stiffness: ei,
