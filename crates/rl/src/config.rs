@@ -30,6 +30,26 @@ pub enum Precision {
     Bf16,
 }
 
+impl Precision {
+    /// The faster precision on this machine's CPU: bf16 where the CPU multiplies bf16 natively
+    /// (AMX or AVX-512 BF16: measured ~4× the f32 peak with AMX), f32 elsewhere (libtorch emulates
+    /// bf16 there: measured 1 against 72 GFLOP/s on an AMD EPYC without either, `wiresort bench rl`).
+    /// Read from `/proc/cpuinfo`; f32 where that cannot be read.
+    pub fn fastest_on_cpu() -> Self {
+        let flags = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+        Self::fastest_for_flags(&flags)
+    }
+
+    /// [`Precision::fastest_on_cpu`] for a `/proc/cpuinfo` text.
+    pub fn fastest_for_flags(cpuinfo: &str) -> Self {
+        let native = cpuinfo
+            .lines()
+            .filter(|l| l.starts_with("flags"))
+            .any(|l| l.split_whitespace().any(|f| f == "amx_bf16" || f == "avx512_bf16"));
+        if native { Self::Bf16 } else { Self::F32 }
+    }
+}
+
 /// Residual TD3 / SAC hyper-parameters (missing JSON fields take the [`RlConfig::cpu`] values).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -150,7 +170,9 @@ impl RlConfig {
     }
 
     /// Settings sized for 2 CPU cores (the default): the study's algorithm with 2×256 networks,
-    /// batch 256, 1 critic update per step at lr 3e-4, actor lr 1e-5, 5k warm-up, bf16 matmuls.
+    /// batch 256, 1 critic update per step at lr 3e-4, actor lr 1e-5, 5k warm-up, bf16 matmuls
+    /// where the CPU has native bf16 ([`Precision::fastest_on_cpu`]; the resolved value is stored in
+    /// the run's `config.json`, so a resumed run keeps it).
     pub fn cpu() -> Self {
         Self {
             hidden: vec![256, 256],
@@ -162,7 +184,7 @@ impl RlConfig {
             steps: 100_000,
             eval_every: 10_000,
             eval_episodes: 20,
-            precision: Precision::Bf16,
+            precision: Precision::fastest_on_cpu(),
             ..Self::study()
         }
     }
@@ -237,5 +259,16 @@ mod tests {
         assert!(e.contains("alhpa"), "{e}");
         let c = RlConfig { target_subset: 5, ..RlConfig::cpu() };
         assert!(c.validate().unwrap_err().to_string().contains("target_subset"));
+    }
+
+    #[test]
+    fn bf16_is_chosen_only_where_the_cpu_multiplies_it_natively() {
+        let amx = "processor\t: 0\nflags\t\t: fpu sse2 avx512f amx_bf16 amx_tile\n";
+        let zen4 = "flags\t\t: fpu avx512f avx512_bf16\n";
+        let epyc = "flags\t\t: fpu sse2 avx2 fma\nbugs\t\t: amx_bf16\n";
+        assert_eq!(Precision::fastest_for_flags(amx), Precision::Bf16);
+        assert_eq!(Precision::fastest_for_flags(zen4), Precision::Bf16);
+        assert_eq!(Precision::fastest_for_flags(epyc), Precision::F32);
+        assert_eq!(Precision::fastest_for_flags(""), Precision::F32);
     }
 }

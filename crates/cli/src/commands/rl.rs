@@ -13,7 +13,8 @@ use super::learn::{DeviceArg, prepare_run_dir};
 /// Starting point of the hyper-parameters.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Preset {
-    /// Sized for 2 CPU cores: 2×256 networks, batch 256, 1 critic update per step, bf16.
+    /// Sized for 2 CPU cores: 2×256 networks, batch 256, 1 critic update per step, bf16 where the
+    /// CPU has native bf16 (AMX / AVX-512 BF16), f32 elsewhere.
     Cpu,
     /// The study's settings: 2×512, batch 512, 4 critic updates per step, actor lr 5e-6,
     /// 15k warm-up, 466k steps.
