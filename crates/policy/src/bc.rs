@@ -102,7 +102,7 @@ pub fn train_bc(
         (vs, net)
     });
     let meta =
-        CheckpointMeta::new(ModelConfig::MlpBc(cfg.mlp.clone()), cfg.condition, input_norm, action_norm, &f)?;
+        CheckpointMeta::new(ModelConfig::MlpBc(cfg.mlp.clone()), cfg.condition, input_norm, action_norm, &f, yt.view())?;
     let mut obj = BcObjective {
         x: normalized_tensor(&xt, &meta.input_norm, device),
         y: normalized_tensor(&yt, &meta.action_norm, device),

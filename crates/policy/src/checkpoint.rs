@@ -4,6 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
+use ndarray::ArrayView2;
 use serde::{Deserialize, Serialize};
 use wiresort_dataset::DemoFile;
 use wiresort_env::ObsLayout;
@@ -11,6 +12,7 @@ use wiresort_oracle::OrderMode;
 
 use crate::condition::Condition;
 use crate::error::PolicyError;
+use crate::gripper::GripperLevels;
 use crate::mlp::MlpConfig;
 use crate::normalizer::Normalizer;
 
@@ -49,6 +51,10 @@ pub struct CheckpointMeta {
     pub env: Option<wiresort_env::EnvConfig>,
     /// Goal yaw of the task (the phase tracker needs it).
     pub goal_yaw: f64,
+    /// The gripper labels of the training actions: the policy executes the one nearest its
+    /// output ([`GripperLevels`]). Absent in checkpoints written before (raw output).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gripper_levels: Option<GripperLevels>,
     /// Stick order the phase tracker assumes (`Some` for fixed-order data, `None` to infer).
     pub tracker_order: Option<Vec<usize>>,
     /// Dataset the policy was trained on.
@@ -64,13 +70,15 @@ pub struct CheckpointMeta {
 }
 
 impl CheckpointMeta {
-    /// Metadata of a policy trained on `f` (epoch 0, no validation loss yet).
+    /// Metadata of a policy trained on `f` with training actions `actions` (T, 7) (epoch 0, no
+    /// validation loss yet).
     pub fn new(
         model: ModelConfig,
         condition: Condition,
         input_norm: Normalizer,
         action_norm: Normalizer,
         f: &DemoFile,
+        actions: ArrayView2<f32>,
     ) -> Result<Self, PolicyError> {
         let m = f.meta();
         Ok(Self {
@@ -81,6 +89,7 @@ impl CheckpointMeta {
             obs_layout: m.obs_layout.clone(),
             env: Some(m.env_config.clone()),
             goal_yaw: m.env_config.goal_yaw,
+            gripper_levels: GripperLevels::of_labels(actions.column(6).iter().copied()),
             tracker_order: (m.order_mode == OrderMode::Fixed.name())
                 .then(|| (0..m.env_config.sticks).collect()),
             dataset: f.path().display().to_string(),

@@ -228,7 +228,8 @@ pub fn train_dpfm(
     let (xv, yv, mv) = chunk_split(&valid, h, cfg.stop_at_boundary)?;
     let (input_norm, context) =
         cfg.context.fit(cfg.condition, xt.view(), cfg.norm, f.meta().env_config.sticks)?;
-    let action_norm = Normalizer::fit(NormKind::Minmax, train.flat_actions()?.view());
+    let train_actions = train.flat_actions()?;
+    let action_norm = Normalizer::fit(NormKind::Minmax, train_actions.view());
     let build = || {
         let vs = nn::VarStore::new(device);
         let net = Unet1d::new(&vs.root(), 7, xt.ncols(), &cfg.model.unet);
@@ -245,6 +246,7 @@ pub fn train_dpfm(
         input_norm,
         action_norm,
         &f,
+        train_actions.view(),
     )?;
     let mask = |m: &Array2<f32>| {
         Tensor::from_slice(m.as_slice().expect("standard layout"))

@@ -144,6 +144,10 @@ impl Policy for DpfmPolicy {
         &self.io.meta.action_norm
     }
 
+    fn gripper_levels(&self) -> Option<&crate::GripperLevels> {
+        self.io.meta.gripper_levels.as_ref()
+    }
+
     fn reset(&mut self, seed: u64) {
         self.io.reset();
         self.queue.clear();

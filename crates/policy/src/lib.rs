@@ -4,7 +4,8 @@
 //! - [`MlpPolicy`]: MLP-BC loaded from a checkpoint directory;
 //! - [`train_bc`]: MLP-BC on the shared, resumable epoch loop ([`fit`]);
 //! - [`DpfmPolicy`] / [`train_dpfm`]: flow-matching action chunks with a 1-D U-Net;
-//! - [`Normalizer`]: z-score / min-max statistics stored in the checkpoint.
+//! - [`Normalizer`]: z-score / min-max statistics stored in the checkpoint;
+//! - [`GripperLevels`]: the gripper commands the demonstrations use, which a policy executes.
 
 pub mod bc;
 pub mod bench;
@@ -17,6 +18,7 @@ pub mod dpfm_policy;
 pub mod error;
 pub mod fit;
 pub mod flow;
+pub mod gripper;
 pub mod mlp;
 pub mod normalizer;
 pub mod optim;
@@ -32,6 +34,7 @@ pub use dpfm::{DpfmConfig, DpfmModel, train_dpfm};
 pub use dpfm_policy::{DpfmPolicy, NoiseMode};
 pub use error::PolicyError;
 pub use fit::{EpochMetrics, TrainConfig, TrainReport};
+pub use gripper::GripperLevels;
 pub use mlp::{Mlp, MlpConfig};
 pub use normalizer::{NormKind, Normalizer};
 pub use optim::{AdamW, AdamWConfig};

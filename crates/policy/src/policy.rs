@@ -24,6 +24,10 @@ pub trait Policy: Send + std::fmt::Debug {
     fn act(&mut self, obs: &[f32]) -> Result<[f32; 7], PolicyError>;
     /// The normaliser of the network's action space (residual RL corrects actions there).
     fn action_norm(&self) -> &crate::normalizer::Normalizer;
+    /// The gripper levels the policy executes (a residual on it executes them too).
+    fn gripper_levels(&self) -> Option<&crate::GripperLevels> {
+        None
+    }
 }
 
 /// What every learned policy does to an observation before its network: check the layout,
@@ -94,10 +98,15 @@ impl InputPipeline {
         Ok(x)
     }
 
-    /// De-normalises a network action and clips it to the action box.
+    /// De-normalises a network action, clips it to the action box and decodes the gripper
+    /// command to the nearest demonstrated level ([`crate::GripperLevels`]).
     pub fn output(&self, mut a: [f32; 7]) -> [f32; 7] {
         self.meta.action_norm.denormalize(&mut a);
-        a.map(|v| v.clamp(-1.0, 1.0))
+        let mut a = a.map(|v| v.clamp(-1.0, 1.0));
+        if let Some(levels) = &self.meta.gripper_levels {
+            a[6] = levels.decode(a[6]);
+        }
+        a
     }
 }
 
@@ -152,6 +161,10 @@ impl MlpPolicy {
 impl Policy for MlpPolicy {
     fn action_norm(&self) -> &crate::normalizer::Normalizer {
         &self.io.meta.action_norm
+    }
+
+    fn gripper_levels(&self) -> Option<&crate::GripperLevels> {
+        self.io.meta.gripper_levels.as_ref()
     }
 
     fn reset(&mut self, _seed: u64) {

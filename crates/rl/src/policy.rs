@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor, nn};
 use wiresort_env::ObsLayout;
-use wiresort_policy::{Normalizer, Policy, PolicyError, load_policy};
+use wiresort_policy::{GripperLevels, Normalizer, Policy, PolicyError, load_policy};
 
 use crate::config::{Algo, Precision};
 use crate::error::{RlError, io};
@@ -239,12 +239,14 @@ pub struct BaseAction {
 /// (a_n, a_env) with a_n = clip(base_n + α·residual, −1, 1) (the interval widened to contain
 /// base_n, which a base may emit outside the normaliser's fitted range) and a_env its
 /// de-normalised image, computed as base_env + scale·(a_n − base_n) and clipped to the env's box,
-/// so a zero residual executes the base action bit for bit.
+/// so a zero residual executes the base action bit for bit. Where the base executes gripper
+/// levels ([`GripperLevels`]), the corrected gripper command is decoded to them as well.
 pub fn executed_action(
     base: &BaseAction,
     residual: &[f32; 7],
     alpha: f64,
     norm: &Normalizer,
+    levels: Option<&GripperLevels>,
 ) -> ([f32; 7], [f32; 7]) {
     let mut a_n = [0f32; 7];
     let mut env = [0f32; 7];
@@ -252,6 +254,9 @@ pub fn executed_action(
         let b = base.norm[i];
         a_n[i] = (b + alpha as f32 * residual[i]).clamp(b.min(-1.0), b.max(1.0));
         env[i] = (base.env[i] + norm.scale[i] * (a_n[i] - base.norm[i])).clamp(-1.0, 1.0);
+    }
+    if let Some(l) = levels {
+        env[6] = l.decode(env[6]);
     }
     (a_n, env)
 }
@@ -268,11 +273,15 @@ impl Policy for RlPolicy {
         let mut obs_n = obs.to_vec();
         self.meta.obs_norm.normalize(&mut obs_n);
         let r = self.residual(&obs_n, &base.norm)?;
-        Ok(executed_action(&base, &r, self.meta.alpha, &self.meta.action_norm).1)
+        Ok(executed_action(&base, &r, self.meta.alpha, &self.meta.action_norm, self.gripper_levels()).1)
     }
 
     fn action_norm(&self) -> &Normalizer {
         &self.meta.action_norm
+    }
+
+    fn gripper_levels(&self) -> Option<&GripperLevels> {
+        self.base.as_ref().and_then(|b| b.gripper_levels())
     }
 }
 
@@ -294,15 +303,24 @@ mod tests {
             let mut n = env;
             norm.normalize(&mut n);
             let base = BaseAction { env, norm: n };
-            let (_, a) = executed_action(&base, &[0.0; 7], 0.2, &norm);
+            let (_, a) = executed_action(&base, &[0.0; 7], 0.2, &norm, None);
             assert_eq!(a.map(f32::to_bits), env.map(f32::to_bits));
         }
         // A residual moves the action by α·scale in env units, and the sum is clipped.
         let base = BaseAction { env: [0.0; 7], norm: [0.0; 7] };
-        let (a_n, a) = executed_action(&base, &[1.0, -1.0, 0.5, 0.0, 0.0, 0.0, 0.0], 0.2, &norm);
+        let (a_n, a) = executed_action(&base, &[1.0, -1.0, 0.5, 0.0, 0.0, 0.0, 0.0], 0.2, &norm, None);
         assert_eq!(a_n[0], 0.2);
         assert!((a[0] - 0.18).abs() < 1e-6 && (a[1] + 0.14).abs() < 1e-6 && (a[2] - 0.1).abs() < 1e-6);
         let near = BaseAction { env: [0.95; 7], norm: [0.95; 7] };
-        assert_eq!(executed_action(&near, &[1.0; 7], 0.2, &norm).0, [1.0; 7]);
+        assert_eq!(executed_action(&near, &[1.0; 7], 0.2, &norm, None).0, [1.0; 7]);
+        // A base that holds the gripper (level 0) keeps holding under a small residual; a large
+        // one reaches the next level.
+        let levels = GripperLevels::of_labels([-1.0, 0.0, 1.0]);
+        let hold = BaseAction { env: [0.0; 7], norm: [0.0; 7] };
+        let small = executed_action(&hold, &[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.3], 0.2, &norm, levels.as_ref());
+        assert_eq!(small.1[6], 0.0);
+        assert!((small.0[6] - 0.06).abs() < 1e-6, "the learner sees its own correction");
+        let large = executed_action(&hold, &[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 3.0], 0.2, &norm, levels.as_ref());
+        assert_eq!(large.1[6], 1.0);
     }
 }

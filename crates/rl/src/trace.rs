@@ -58,7 +58,7 @@ pub fn trace_rollout(dir: &Path, env_cfg: &EnvConfig, seed: u64) -> Result<(Vec<
         let mut obs_n = obs.clone();
         meta.obs_norm.normalize(&mut obs_n);
         let r = p.residual(&obs_n, &base.norm)?;
-        let (a_n, a_env) = executed_action(&base, &r, meta.alpha, &meta.action_norm);
+        let (a_n, a_env) = executed_action(&base, &r, meta.alpha, &meta.action_norm, p.gripper_levels());
         let step = env.step(&Action(a_env))?;
         let (qf, qb) = (q(&obs_n, &a_n), q(&obs_n, &base.norm));
         out.push(TraceStep {

@@ -404,7 +404,8 @@ pub fn train(
             let r_t = agent.act(&o, &b, true, &mut explore_rng).to_device(Device::Cpu);
             let mut r = [0f32; 7];
             r_t.view([-1]).f_copy_data(&mut r, 7)?;
-            let (a_n, a_env) = executed_action(&base, &r, cfg.alpha, &action_norm);
+            let levels = w.base.as_ref().and_then(|b| b.gripper_levels());
+            let (a_n, a_env) = executed_action(&base, &r, cfg.alpha, &action_norm, levels);
             p.window.add_residual(&r, cfg.alpha);
             let step = w.env.step(&Action(a_env))?;
             w.acc.record(StepRecord { obs: obs_n, base: base_n, action: a_n, reward: step.reward });
