@@ -58,6 +58,18 @@ impl ObsField {
     }
 }
 
+/// Where an observation's objects lie: `count` contiguous blocks of `size` values each, the first
+/// at `start` (after the proprioceptive fields), in object order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ObjectBlocks {
+    /// Index of the first object value.
+    pub start: usize,
+    /// Values per object.
+    pub size: usize,
+    /// Number of objects.
+    pub count: usize,
+}
+
 /// The ordered index map of an observation vector.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct ObsLayout {
@@ -144,6 +156,16 @@ impl ObsLayout {
         self.fields.iter().filter(|f| f.name.ends_with("_goal") || f.name.ends_with("_slot_pos")).count()
     }
 
+    /// The objects' blocks: every object's fields follow the proprioceptive ones, object by object
+    /// (10 values per stick, 5 + 3·keypoints per wire).
+    pub fn object_blocks(&self) -> ObjectBlocks {
+        let count = self.sticks();
+        let start = self.fields.iter().position(|f| f.name.starts_with("stick") || f.name.starts_with("wire"));
+        let start = start.map_or(self.dim(), |i| self.fields[i].start);
+        let size = if count == 0 { 0 } else { (self.dim() - start) / count };
+        ObjectBlocks { start, size, count }
+    }
+
     /// Whether this is a wire-task layout.
     pub fn is_wires(&self) -> bool {
         self.fields.iter().any(|f| f.name.ends_with("_slot_pos"))
@@ -168,6 +190,14 @@ impl ObsLayout {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn objects_lie_in_equal_blocks_after_the_fifty_proprioceptive_values() {
+        assert_eq!(ObsLayout::new(3).object_blocks(), ObjectBlocks { start: 50, size: 10, count: 3 });
+        let w = ObsLayout::for_wires(2, 8);
+        assert_eq!(w.object_blocks(), ObjectBlocks { start: 50, size: 37, count: 2 });
+        assert_eq!(w.range("wire1_keypoints").unwrap().start, 50 + 37);
+    }
 
     #[test]
     fn dims_follow_fifty_plus_ten_per_stick() {

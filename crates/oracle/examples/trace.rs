@@ -1,5 +1,6 @@
 //! Prints a per-step trace of one expert episode (debugging aid):
-//! `cargo run --release -p wiresort-oracle --example trace -- [cables] N SEED [ORDER...]`.
+//! `cargo run --release -p wiresort-oracle --example trace -- [cables] N SEED [ORDER...]`
+//! (ORDER as given, not repaired; for wires the crossings, sweeps and repaired order are printed).
 
 use wiresort_env::{EnvConfig, WireSortEnv};
 use wiresort_oracle::{Expert, ObjectGeometry, TaskView};
@@ -21,6 +22,22 @@ fn main() {
     let geometry = ObjectGeometry::of(&cfg);
     let mut env = WireSortEnv::new(cfg).expect("env");
     env.reset(seed).expect("reset");
+    let wires = env.wires();
+    if !wires.is_empty() {
+        for (i, w) in wires.iter().enumerate() {
+            let c = w.polyline[0];
+            println!(
+                "wire {i}: clamp exit ({:+.3},{:+.3}) grasp ({:+.3},{:+.3}) slot ({:+.3},{:+.3})",
+                c[0], c[1], w.grasp[0], w.grasp[1], w.slot.pos[0], w.slot.pos[1]
+            );
+        }
+        println!(
+            "on top: {:?}, sweeps: {:?}, episode order: {:?}",
+            wiresort_env::cable_task::on_top_pairs(&wires),
+            wiresort_env::cable_task::sweep_pairs(&wires),
+            wiresort_oracle::episode::episode_order(&order, &env)
+        );
+    }
     let mut expert = Expert::for_env(order, env.config());
     let mut placed = String::new();
     loop {

@@ -98,7 +98,8 @@ pub fn train_bc(
     let action_norm = Normalizer::fit(NormKind::Minmax, yt.view());
     let (vs, net) = cfg.train.seeded_init(|| {
         let vs = nn::VarStore::new(device);
-        let net = Mlp::new(&vs.root(), xt.ncols(), 7, &cfg.mlp);
+        let blocks = Some(f.meta().obs_layout.object_blocks());
+        let net = Mlp::with_objects(&vs.root(), xt.ncols(), 7, &cfg.mlp, blocks);
         (vs, net)
     });
     let meta =

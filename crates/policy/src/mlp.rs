@@ -1,7 +1,16 @@
-//! The MLP of MLP-BC: `in → [hidden, ReLU] × k → 7, tanh`.
+//! The MLP of MLP-BC: `in → [hidden, ReLU] × k → 7, tanh`, optionally with a shared per-object
+//! encoder in front.
+//!
+//! With `object_encoder`, the input (B, D') is split into the proprioceptive part (B, P), the
+//! objects (B, N, S) (one block of S values per stick or wire, [`ObjectBlocks`]) and the rest
+//! (B, R) (the `obs+phase` one-hots); one small MLP (`[width, ReLU] × m`, the same weights for
+//! every object) maps each object to (B, N, E), and the trunk sees
+//! `[proprio, object 0 … object N−1 encodings, rest]` (B, P + N·E + R), so it still knows which
+//! object is which.
 
 use serde::{Deserialize, Serialize};
 use tch::{Tensor, nn, nn::Module};
+use wiresort_env::ObjectBlocks;
 
 /// Network shape.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -9,43 +18,131 @@ use tch::{Tensor, nn, nn::Module};
 pub struct MlpConfig {
     /// Widths of the hidden layers.
     pub hidden: Vec<usize>,
+    /// Widths of the shared per-object encoder (none: the flat input feeds the trunk).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub object_encoder: Option<Vec<usize>>,
 }
 
 impl Default for MlpConfig {
     fn default() -> Self {
-        Self { hidden: vec![256, 256, 256] }
+        Self { hidden: vec![256, 256, 256], object_encoder: None }
+    }
+}
+
+/// The shared encoder and where the objects lie in the input.
+#[derive(Debug)]
+struct ObjectEncoder {
+    blocks: ObjectBlocks,
+    layers: Vec<nn::Linear>,
+}
+
+impl ObjectEncoder {
+    /// (B, D') → (B, P + N·E + R).
+    fn forward(&self, x: &Tensor) -> Tensor {
+        let ObjectBlocks { start, size, count } = self.blocks;
+        let (b, d) = (x.size()[0], x.size()[1]);
+        let end = (start + size * count) as i64;
+        let mut h = x.narrow(1, start as i64, end - start as i64).reshape([b, count as i64, size as i64]);
+        for l in &self.layers {
+            h = l.forward(&h).relu();
+        }
+        let encoded = h.reshape([b, -1]);
+        Tensor::cat(&[x.narrow(1, 0, start as i64), encoded, x.narrow(1, end, d - end)], 1)
     }
 }
 
 /// The network. Shapes: input (B, in) → output (B, out) in (−1, 1).
 #[derive(Debug)]
 pub struct Mlp {
+    objects: Option<ObjectEncoder>,
     layers: Vec<nn::Linear>,
 }
 
+fn linears(path: &nn::Path, prefix: &str, dims: &[usize]) -> Vec<nn::Linear> {
+    dims.windows(2)
+        .enumerate()
+        .map(|(i, w)| nn::linear(path / format!("{prefix}{i}"), w[0] as i64, w[1] as i64, Default::default()))
+        .collect()
+}
+
 impl Mlp {
-    /// Creates the layers under `path` (variables `l0`, `l1`, ...).
+    /// Creates the layers under `path` (variables `l0`, `l1`, ...) for a flat input.
     pub fn new(path: &nn::Path, input: usize, output: usize, cfg: &MlpConfig) -> Self {
-        let mut dims = vec![input];
+        Self::with_objects(path, input, output, cfg, None)
+    }
+
+    /// As [`Mlp::new`], with the shared object encoder (variables `e0`, `e1`, ...) over `blocks`
+    /// where `cfg.object_encoder` asks for one (an input without objects stays flat).
+    pub fn with_objects(
+        path: &nn::Path,
+        input: usize,
+        output: usize,
+        cfg: &MlpConfig,
+        blocks: Option<ObjectBlocks>,
+    ) -> Self {
+        let objects = match (&cfg.object_encoder, blocks) {
+            (Some(widths), Some(blocks)) if blocks.count > 0 && !widths.is_empty() => {
+                let mut dims = vec![blocks.size];
+                dims.extend(widths);
+                Some(ObjectEncoder { blocks, layers: linears(path, "e", &dims) })
+            }
+            _ => None,
+        };
+        let trunk_in = match &objects {
+            Some(o) => {
+                let width = o.layers.last().map_or(o.blocks.size, |l| l.ws.size()[0] as usize);
+                input - o.blocks.size * o.blocks.count + width * o.blocks.count
+            }
+            None => input,
+        };
+        let mut dims = vec![trunk_in];
         dims.extend(&cfg.hidden);
         dims.push(output);
-        let layers = dims
-            .windows(2)
-            .enumerate()
-            .map(|(i, w)| nn::linear(path / format!("l{i}"), w[0] as i64, w[1] as i64, Default::default()))
-            .collect();
-        Self { layers }
+        Self { objects, layers: linears(path, "l", &dims) }
     }
 }
 
 impl Module for Mlp {
     fn forward(&self, x: &Tensor) -> Tensor {
         let last = self.layers.len() - 1;
-        let mut h = x.shallow_clone();
+        let mut h = match &self.objects {
+            Some(o) => o.forward(x),
+            None => x.shallow_clone(),
+        };
         for (i, l) in self.layers.iter().enumerate() {
             h = l.forward(&h);
             h = if i < last { h.relu() } else { h.tanh() };
         }
         h
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tch::{Device, Kind};
+
+    #[test]
+    fn the_object_encoder_shares_its_weights_and_keeps_the_objects_apart() {
+        tch::manual_seed(0);
+        let vs = nn::VarStore::new(Device::Cpu);
+        let blocks = ObjectBlocks { start: 2, size: 3, count: 2 };
+        let cfg = MlpConfig { hidden: vec![8], object_encoder: Some(vec![4]) };
+        // 2 proprio + 2 objects × 3 + 1 context value.
+        let net = Mlp::with_objects(&vs.root(), 9, 7, &cfg, Some(blocks));
+        let names: Vec<String> = vs.variables().into_keys().collect();
+        assert!(names.contains(&"e0.weight".to_string()) && !names.iter().any(|n| n.starts_with("e1")));
+        // The trunk sees 2 + 2·4 + 1 = 11 values.
+        assert_eq!(vs.variables()["l0.weight"].size(), vec![8, 11]);
+        let x = Tensor::randn([5, 9], (Kind::Float, Device::Cpu));
+        assert_eq!(net.forward(&x).size(), vec![5, 7]);
+        // Swapping the two objects changes the output (their order is kept), and the encoding
+        // of each object is the same function of its block.
+        let swapped = Tensor::cat(&[x.narrow(1, 0, 2), x.narrow(1, 5, 3), x.narrow(1, 2, 3), x.narrow(1, 8, 1)], 1);
+        assert!(!net.forward(&x).allclose(&net.forward(&swapped), 1e-6, 1e-6, false));
+        let o = net.objects.as_ref().unwrap();
+        let e = o.forward(&x);
+        let es = o.forward(&swapped);
+        assert!(e.narrow(1, 2, 4).allclose(&es.narrow(1, 6, 4), 1e-6, 1e-6, false));
     }
 }

@@ -142,7 +142,8 @@ impl MlpPolicy {
         };
         let io = InputPipeline::new(meta.clone(), dir);
         let mut vs = nn::VarStore::new(device);
-        let net = crate::fit::init_locked(|| Mlp::new(&vs.root(), io.input_dim(), 7, mlp));
+        let blocks = Some(meta.obs_layout.object_blocks());
+        let net = crate::fit::init_locked(|| Mlp::with_objects(&vs.root(), io.input_dim(), 7, mlp, blocks));
         load_weights(&mut vs, dir)?;
         Ok(Self { _vs: vs, net, io, device })
     }

@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use wiresort_eval::{Actor, EvalError, evaluate};
 use wiresort_policy::{
-    BcConfig, ChunkConfig, Condition, ContextTraining, DpfmConfig, DpfmModel, DpfmPolicy, EpochMetrics,
+    BcConfig, ChunkConfig, Condition, MlpConfig, ContextTraining, DpfmConfig, DpfmModel, DpfmPolicy, EpochMetrics,
     NoiseMode, NormKind, TrainConfig, TrainReport, UnetConfig, train_bc, train_dpfm,
 };
 
@@ -232,6 +232,13 @@ pub fn prepare_run_dir(dir: &Path, dataset: &Path, resume: bool, force: bool, st
 pub struct TrainBcArgs {
     #[command(flatten)]
     common: CommonTrainArgs,
+    /// Hidden widths of the MLP trunk, comma separated.
+    #[arg(long, value_delimiter = ',', default_value = "256,256,256")]
+    hidden: Vec<usize>,
+    /// Widths of a shared per-object encoder, comma separated (e.g. `64,64`): the same small MLP
+    /// maps each stick's or wire's block of the observation before the trunk (`none`: flat input).
+    #[arg(long, value_delimiter = ',', default_value = "none", value_parser = parse_width)]
+    object_encoder: Vec<Option<usize>>,
 }
 
 /// Arguments of `train dpfm`.
@@ -331,6 +338,11 @@ pub fn bc(args: &TrainBcArgs) -> Result<()> {
         norm: c.norm(),
         context: c.context(BcConfig::default().context),
         train: c.train_config(),
+        mlp: MlpConfig {
+            hidden: args.hidden.clone(),
+            object_encoder: Some(args.object_encoder.iter().flatten().copied().collect::<Vec<_>>())
+                .filter(|w| !w.is_empty()),
+        },
         ..BcConfig::default()
     };
     c.run(|device, on_epoch| train_bc(&c.dataset, &c.out, &cfg, device, c.resume, on_epoch))
