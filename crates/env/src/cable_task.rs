@@ -117,27 +117,3 @@ pub fn on_top_pairs(wires: &[WireState]) -> Vec<(usize, usize)> {
     }
     pairs
 }
-
-/// For every ordered pair `(a, b)` where carrying wire `a` from where it lies to its slot would
-/// sweep over wire `b` lying in its slot: `a` should be placed before `b`. A carried wire's body
-/// runs from its clamp exit to the hand and drags over the table, so it sweeps the fan of
-/// directions (seen from its clamp exit) between its grasp point and its slot; `b` is in the way
-/// when its slot's direction lies strictly inside that fan.
-pub fn sweep_pairs(wires: &[WireState]) -> Vec<(usize, usize)> {
-    let dir = |from: &Point, to: &[f64; 3]| (to[1] - from[1]).atan2(to[0] - from[0]);
-    let mut pairs = Vec::new();
-    for (a, wa) in wires.iter().enumerate() {
-        let Some(clamp) = wa.polyline.first() else { continue };
-        let start = dir(clamp, &wa.grasp);
-        let fan = wrap_pi(dir(clamp, &wa.slot.pos) - start);
-        for (b, wb) in wires.iter().enumerate() {
-            let at = wrap_pi(dir(clamp, &wb.slot.pos) - start);
-            let inside = if fan >= 0.0 { at > 0.0 && at < fan } else { at < 0.0 && at > fan };
-            if b != a && inside {
-                pairs.push((a, b));
-            }
-        }
-    }
-    pairs
-}
-

@@ -1,6 +1,6 @@
 //! Prints a per-step trace of one expert episode (debugging aid):
 //! `cargo run --release -p wiresort-oracle --example trace -- [cables] N SEED [ORDER...]`
-//! (ORDER as given, not repaired; for wires the crossings, sweeps and repaired order are printed).
+//! (ORDER as given, not repaired; for wires the crossings and the repaired order are printed).
 
 use wiresort_env::{EnvConfig, WireSortEnv};
 use wiresort_oracle::{Expert, ObjectGeometry, TaskView};
@@ -32,9 +32,8 @@ fn main() {
             );
         }
         println!(
-            "on top: {:?}, sweeps: {:?}, episode order: {:?}",
+            "on top: {:?}, episode order: {:?}",
             wiresort_env::cable_task::on_top_pairs(&wires),
-            wiresort_env::cable_task::sweep_pairs(&wires),
             wiresort_oracle::episode::episode_order(&order, &env)
         );
     }

@@ -1,6 +1,6 @@
 //! Running the expert for one episode and recording everything a dataset stores.
 
-use wiresort_env::cable_task::{on_top_pairs, sweep_pairs};
+use wiresort_env::cable_task::on_top_pairs;
 use wiresort_env::{Action, WireSortEnv};
 
 use crate::config::OracleConfig;
@@ -85,28 +85,20 @@ impl Episode {
 
 /// The order the expert follows from the state `env` was just reset to: `planned`, repaired so
 /// that a wire lying on another where they cross is moved first (pulling the lower one would
-/// drag it) and, where that leaves a choice, so that no wire is carried over one already in its
-/// slot ([`sweep_pairs`]); sticks keep the plan.
+/// drag it); sticks keep the plan.
 pub fn episode_order(planned: &[usize], env: &WireSortEnv) -> Vec<usize> {
-    let wires = env.wires();
-    physical_order(planned, &[&on_top_pairs(&wires), &sweep_pairs(&wires)])
+    physical_order(planned, &on_top_pairs(&env.wires()))
 }
 
-/// The order closest to `planned` that keeps the constraint tiers, highest priority first (each
-/// `(a, b)` of a tier puts `a` ahead of `b`): at each place, the first object of `planned` that
-/// nothing left unplaced must precede under every tier; where the constraints form a cycle (wires
-/// braided over and under each other), under the leading tiers only; failing all, the planned one.
-pub fn physical_order(planned: &[usize], tiers: &[&[(usize, usize)]]) -> Vec<usize> {
+/// The order closest to `planned` in which every `(a, b)` of `before` has `a` ahead of `b`: at
+/// each place, the first object of `planned` that nothing left unplaced must precede (when the
+/// constraints form a cycle, as for wires braided over and under each other, the planned one).
+pub fn physical_order(planned: &[usize], before: &[(usize, usize)]) -> Vec<usize> {
     let mut left: Vec<usize> = planned.to_vec();
     let mut out = Vec::with_capacity(left.len());
     while !left.is_empty() {
-        let blocked = |o: usize, tier: &[(usize, usize)]| {
-            tier.iter().any(|&(a, b)| b == o && a != o && left.contains(&a))
-        };
-        let pick = (0..=tiers.len())
-            .rev()
-            .find_map(|k| left.iter().position(|&o| !tiers[..k].iter().any(|t| blocked(o, t))))
-            .unwrap_or(0);
+        let free = |o: usize| !before.iter().any(|&(a, b)| b == o && a != o && left.contains(&a));
+        let pick = left.iter().position(|&o| free(o)).unwrap_or(0);
         out.push(left.remove(pick));
     }
     out
@@ -177,20 +169,10 @@ mod tests {
     #[test]
     fn the_wire_on_top_goes_first_and_the_plan_is_kept_otherwise() {
         assert_eq!(physical_order(&[0, 1], &[]), vec![0, 1]);
-        assert_eq!(physical_order(&[0, 1], &[&[(1, 0)]]), vec![1, 0]);
-        assert_eq!(physical_order(&[1, 0], &[&[(1, 0)]]), vec![1, 0]);
-        assert_eq!(physical_order(&[0, 1, 2], &[&[(2, 0)]]), vec![1, 2, 0]);
+        assert_eq!(physical_order(&[0, 1], &[(1, 0)]), vec![1, 0]);
+        assert_eq!(physical_order(&[1, 0], &[(1, 0)]), vec![1, 0]);
+        assert_eq!(physical_order(&[0, 1, 2], &[(2, 0)]), vec![1, 2, 0]);
         // Braided: 0 over 1 at one crossing, 1 over 0 at another: the plan decides.
-        assert_eq!(physical_order(&[1, 0], &[&[(0, 1), (1, 0)]]), vec![1, 0]);
-    }
-
-    #[test]
-    fn a_lower_tier_orders_only_where_the_higher_ones_leave_a_choice() {
-        // Sweeps alone: 2 would be carried over 0 and 1's slots, so it goes first.
-        assert_eq!(physical_order(&[0, 1, 2], &[&[], &[(2, 0), (2, 1)]]), vec![2, 0, 1]);
-        // A crossing (1 on top of 2) outranks the sweep (2 before 1).
-        assert_eq!(physical_order(&[0, 1, 2], &[&[(1, 2)], &[(2, 1)]]), vec![0, 1, 2]);
-        // Sweeps that cycle (0 over 1's slot and 1 over 0's): the crossings and the plan decide.
-        assert_eq!(physical_order(&[1, 0], &[&[], &[(0, 1), (1, 0)]]), vec![1, 0]);
+        assert_eq!(physical_order(&[1, 0], &[(0, 1), (1, 0)]), vec![1, 0]);
     }
 }

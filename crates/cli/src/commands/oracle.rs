@@ -2,7 +2,7 @@
 
 use std::time::Instant;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Args;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use wiresort_env::WireSortEnv;
@@ -39,6 +39,28 @@ pub struct ExpertRunArgs {
 pub struct StatsArgs {
     #[command(flatten)]
     run: ExpertRunArgs,
+    /// A JSON object of expert thresholds and gains overriding the task's defaults (any field of
+    /// `OracleConfig`, e.g. `{"carry_height": 0.08}`), for tuning the expert; datasets are always
+    /// collected with the task's own expert.
+    #[arg(long, value_name = "FILE")]
+    expert: Option<std::path::PathBuf>,
+}
+
+/// The task's expert config with the fields of the JSON object in `path` replaced.
+fn expert_config(task: wiresort_env::TaskKind, path: Option<&std::path::Path>) -> Result<OracleConfig> {
+    let base = OracleConfig::for_task(task);
+    let Some(path) = path else { return Ok(base) };
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let patch: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
+    let serde_json::Value::Object(patch) = patch else {
+        anyhow::bail!("{}: expected a JSON object of expert fields", path.display());
+    };
+    let mut v = serde_json::to_value(base)?;
+    for (k, x) in patch {
+        v[k] = x;
+    }
+    serde_json::from_value(v).with_context(|| format!("{}: invalid expert config", path.display()))
 }
 
 /// Stick order on the command line.
@@ -69,9 +91,10 @@ pub fn episode_bar(n: usize) -> crate::progress::Progress {
 
 /// Runs the expert and prints success, lengths, phase durations and tracker agreement.
 pub fn stats(args: &StatsArgs) -> Result<()> {
+    let expert = args.expert.as_deref();
     let args = &args.run;
     let env_cfg = args.task.load()?;
-    let oracle_cfg = OracleConfig::for_task(env_cfg.task);
+    let oracle_cfg = expert_config(env_cfg.task, expert)?;
     let mode: OrderMode = args.order.into();
     let plans = plan(mode, env_cfg.sticks, args.seed, args.episodes);
     let bar = episode_bar(plans.len());
