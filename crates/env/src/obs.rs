@@ -160,7 +160,8 @@ impl ObsLayout {
     /// (10 values per stick, 5 + 3·keypoints per wire).
     pub fn object_blocks(&self) -> ObjectBlocks {
         let count = self.sticks();
-        let start = self.fields.iter().position(|f| f.name.starts_with("stick") || f.name.starts_with("wire"));
+        let start =
+            self.fields.iter().position(|f| f.name.starts_with("stick") || f.name.starts_with("wire"));
         let start = start.map_or(self.dim(), |i| self.fields[i].start);
         let size = if count == 0 { 0 } else { (self.dim() - start) / count };
         ObjectBlocks { start, size, count }

@@ -102,8 +102,14 @@ pub fn train_bc(
         let net = Mlp::with_objects(&vs.root(), xt.ncols(), 7, &cfg.mlp, blocks);
         (vs, net)
     });
-    let meta =
-        CheckpointMeta::new(ModelConfig::MlpBc(cfg.mlp.clone()), cfg.condition, input_norm, action_norm, &f, yt.view())?;
+    let meta = CheckpointMeta::new(
+        ModelConfig::MlpBc(cfg.mlp.clone()),
+        cfg.condition,
+        input_norm,
+        action_norm,
+        &f,
+        yt.view(),
+    )?;
     let mut obj = BcObjective {
         x: normalized_tensor(&xt, &meta.input_norm, device),
         y: normalized_tensor(&yt, &meta.action_norm, device),

@@ -138,7 +138,8 @@ mod tests {
         assert_eq!(net.forward(&x).size(), vec![5, 7]);
         // Swapping the two objects changes the output (their order is kept), and the encoding
         // of each object is the same function of its block.
-        let swapped = Tensor::cat(&[x.narrow(1, 0, 2), x.narrow(1, 5, 3), x.narrow(1, 2, 3), x.narrow(1, 8, 1)], 1);
+        let swapped =
+            Tensor::cat(&[x.narrow(1, 0, 2), x.narrow(1, 5, 3), x.narrow(1, 2, 3), x.narrow(1, 8, 1)], 1);
         assert!(!net.forward(&x).allclose(&net.forward(&swapped), 1e-6, 1e-6, false));
         let o = net.objects.as_ref().unwrap();
         let e = o.forward(&x);

@@ -8,8 +8,8 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use wiresort_eval::{Actor, EvalError, evaluate};
 use wiresort_policy::{
-    BcConfig, ChunkConfig, Condition, MlpConfig, ContextTraining, DpfmConfig, DpfmModel, DpfmPolicy, EpochMetrics,
-    NoiseMode, NormKind, TrainConfig, TrainReport, UnetConfig, train_bc, train_dpfm,
+    BcConfig, ChunkConfig, Condition, ContextTraining, DpfmConfig, DpfmModel, DpfmPolicy, EpochMetrics,
+    MlpConfig, NoiseMode, NormKind, TrainConfig, TrainReport, UnetConfig, train_bc, train_dpfm,
 };
 
 use super::oracle::{Order, episode_bar};
