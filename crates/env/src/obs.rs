@@ -163,7 +163,7 @@ impl ObsLayout {
         let start =
             self.fields.iter().position(|f| f.name.starts_with("stick") || f.name.starts_with("wire"));
         let start = start.map_or(self.dim(), |i| self.fields[i].start);
-        let size = if count == 0 { 0 } else { (self.dim() - start) / count };
+        let size = (self.dim() - start).checked_div(count).unwrap_or(0);
         ObjectBlocks { start, size, count }
     }
 

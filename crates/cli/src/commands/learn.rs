@@ -343,7 +343,6 @@ pub fn bc(args: &TrainBcArgs) -> Result<()> {
             object_encoder: Some(args.object_encoder.iter().flatten().copied().collect::<Vec<_>>())
                 .filter(|w| !w.is_empty()),
         },
-        ..BcConfig::default()
     };
     c.run(|device, on_epoch| train_bc(&c.dataset, &c.out, &cfg, device, c.resume, on_epoch))
 }
