@@ -237,8 +237,22 @@ pub struct TrainBcArgs {
     hidden: Vec<usize>,
     /// Widths of a shared per-object encoder, comma separated (e.g. `64,64`): the same small MLP
     /// maps each stick's or wire's block of the observation before the trunk (`none`: flat input).
-    #[arg(long, value_delimiter = ',', default_value = "none", value_parser = parse_width)]
-    object_encoder: Vec<Option<usize>>,
+    /// Default: 64,64 on wire datasets (N = 2: 46 % flat → 73 %, docs/results.md), none on sticks.
+    #[arg(long, value_delimiter = ',', value_parser = parse_width)]
+    object_encoder: Option<Vec<Option<usize>>>,
+}
+
+/// The object encoder's widths for `train bc`: as given, else the task's default (the task read
+/// from the dataset).
+fn object_encoder(arg: Option<&[Option<usize>]>, dataset: &std::path::Path) -> Result<Option<Vec<usize>>> {
+    let widths: Vec<usize> = match arg {
+        Some(w) => w.iter().flatten().copied().collect(),
+        None => match wiresort_dataset::DemoFile::open(dataset)?.meta().env_config.task {
+            wiresort_env::TaskKind::Cables => vec![64, 64],
+            wiresort_env::TaskKind::Sticks => Vec::new(),
+        },
+    };
+    Ok(Some(widths).filter(|w| !w.is_empty()))
 }
 
 /// Arguments of `train dpfm`.
@@ -340,8 +354,7 @@ pub fn bc(args: &TrainBcArgs) -> Result<()> {
         train: c.train_config(),
         mlp: MlpConfig {
             hidden: args.hidden.clone(),
-            object_encoder: Some(args.object_encoder.iter().flatten().copied().collect::<Vec<_>>())
-                .filter(|w| !w.is_empty()),
+            object_encoder: object_encoder(args.object_encoder.as_deref(), &c.dataset)?,
         },
     };
     c.run(|device, on_epoch| train_bc(&c.dataset, &c.out, &cfg, device, c.resume, on_epoch))
