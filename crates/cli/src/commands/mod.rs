@@ -10,3 +10,24 @@ pub mod pipeline;
 pub mod render;
 pub mod report;
 pub mod rl;
+
+/// `base` with the fields of the JSON object in the file `path` replaced (unknown or invalid
+/// fields are errors naming the file; `what` names the config in the message).
+pub fn overlay_json<T: serde::Serialize + serde::de::DeserializeOwned>(
+    base: T,
+    path: &std::path::Path,
+    what: &str,
+) -> anyhow::Result<T> {
+    use anyhow::Context;
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let over: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
+    let Some(over) = over.as_object() else {
+        anyhow::bail!("{}: expected a JSON object of {what} fields", path.display())
+    };
+    let mut v = serde_json::to_value(base)?;
+    for (k, x) in over {
+        v[k] = x.clone();
+    }
+    serde_json::from_value(v).with_context(|| format!("{}: invalid {what} config", path.display()))
+}

@@ -2,7 +2,7 @@
 
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use wiresort_env::WireSortEnv;
@@ -49,18 +49,10 @@ pub struct StatsArgs {
 /// The task's expert config with the fields of the JSON object in `path` replaced.
 fn expert_config(task: wiresort_env::TaskKind, path: Option<&std::path::Path>) -> Result<OracleConfig> {
     let base = OracleConfig::for_task(task);
-    let Some(path) = path else { return Ok(base) };
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let patch: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
-    let serde_json::Value::Object(patch) = patch else {
-        anyhow::bail!("{}: expected a JSON object of expert fields", path.display());
-    };
-    let mut v = serde_json::to_value(base)?;
-    for (k, x) in patch {
-        v[k] = x;
+    match path {
+        Some(path) => super::overlay_json(base, path, "expert"),
+        None => Ok(base),
     }
-    serde_json::from_value(v).with_context(|| format!("{}: invalid expert config", path.display()))
 }
 
 /// Stick order on the command line.

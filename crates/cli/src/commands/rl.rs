@@ -3,7 +3,7 @@
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::Args;
 use wiresort_env::RewardMode;
 use wiresort_rl::{Algo, Precision, Record, RlConfig, RunSpec, train};
@@ -137,20 +137,7 @@ impl RlArgs {
         };
         let mut c = match &self.config {
             None => preset,
-            Some(path) => {
-                let text =
-                    std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-                let over: serde_json::Value =
-                    serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
-                let Some(over) = over.as_object() else {
-                    bail!("{}: expected a JSON object", path.display())
-                };
-                let mut v = serde_json::to_value(&preset)?;
-                for (k, x) in over {
-                    v[k] = x.clone();
-                }
-                serde_json::from_value(v).with_context(|| format!("{}: invalid RL config", path.display()))?
-            }
+            Some(path) => super::overlay_json(preset, path, "RL")?,
         };
         macro_rules! set {
             ($($f:ident),*) => { $(if let Some(v) = self.$f.clone() { c.$f = v; })* };
