@@ -74,6 +74,19 @@ if ! "$TOOLS_VENV/bin/python" -c "import numpy, torch, sys; sys.exit(torch.__ver
 fi
 ln -sfn "$("$TOOLS_VENV/bin/python" -c 'import torch, os; print(os.path.dirname(torch.__file__))')" "$ROOT/third_party/libtorch"
 
+# The Python package's build and test tools, pinned: maturin builds crates/python into a wheel;
+# Gymnasium is its API; pytest, h5py and Stable-Baselines3 run its tests (tests/python).
+PY_TOOLS=("maturin==1.16.0" "gymnasium==1.4.0" "pytest==9.2.0" "h5py==3.16.0" "stable-baselines3==2.9.2")
+if ! "$TOOLS_VENV/bin/python" - "${PY_TOOLS[@]}" <<'PY' 2>/dev/null
+import sys
+from importlib.metadata import version
+sys.exit(any(version(n) != v for n, v in (s.split("==") for s in sys.argv[1:])))
+PY
+then
+  say "installing ${PY_TOOLS[*]} into third_party/venv"
+  "${PIP[@]}" install -q "${PY_TOOLS[@]}"
+fi
+
 # ---- 3. MuJoCo shared library from the PyPI wheel ----------------------------------------------
 if [ ! -f "$MJ_DIR/lib/libmujoco.so.$MUJOCO_VERSION" ] || [ ! -f "$MJ_DIR/VERSION" ] \
    || [ "$(cat "$MJ_DIR/VERSION")" != "$MUJOCO_VERSION" ]; then
@@ -113,5 +126,11 @@ fi
 if [ "${WIRESORT_SKIP_BUILD:-0}" != 1 ]; then
   say "building (release)"
   cargo build --release --locked
+  # The Python package `wiresort` (crates/python), as a wheel into third_party/venv. The wheel
+  # links libmujoco and libtorch through rpaths into third_party/ (not copied into it).
+  say "building the Python package (release wheel) into third_party/venv"
+  "$TOOLS_VENV/bin/maturin" build --release --locked --quiet -m crates/python/Cargo.toml \
+    --interpreter "$TOOLS_VENV/bin/python" --out target/wheels
+  "${PIP[@]}" install -q --force-reinstall --no-deps target/wheels/wiresort-*.whl
 fi
 say "done"

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The test command of the README and CI: setup (without the release build), format check,
-# clippy with warnings as errors, then the whole test suite.
+# clippy with warnings as errors, then the whole test suite (Rust, then the Python package's pytest).
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$ROOT"
@@ -11,5 +11,7 @@ echo "[test] cargo clippy --all-targets -- -D warnings"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 echo "[test] cargo test"
 cargo test --workspace --locked
+echo "[test] Python package (pytest)"
+bash tests/python/run.sh
 echo "[test] h5py interop"
 bash tests/interop/h5py_check.sh

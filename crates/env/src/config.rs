@@ -224,6 +224,29 @@ impl EnvConfig {
         }
     }
 
+    /// The default configuration of `task` with `objects` sticks or wires.
+    pub fn for_task(task: TaskKind, objects: usize) -> Self {
+        match task {
+            TaskKind::Sticks => Self::for_sticks(objects),
+            TaskKind::Cables => Self::for_cables(objects),
+        }
+    }
+
+    /// This configuration with the fields of the JSON object `overrides` replaced (a key it does
+    /// not know is an error naming it, as in [`EnvConfig::from_json`]), validated.
+    pub fn with_overrides(
+        &self,
+        overrides: &serde_json::Map<String, serde_json::Value>,
+    ) -> Result<Self, ConfigError> {
+        let mut v = serde_json::to_value(self).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        for (k, x) in overrides {
+            v[k] = x.clone();
+        }
+        let c: Self = serde_json::from_value(v).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        c.validate()?;
+        Ok(c)
+    }
+
     /// Parses a JSON configuration, rejecting unknown keys, then validates it.
     pub fn from_json(text: &str) -> Result<Self, ConfigError> {
         let c: Self = serde_json::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;

@@ -29,7 +29,8 @@ impl Action {
         Ok(Self(a))
     }
 
-    fn check_finite(&self) -> Result<(), EnvError> {
+    /// Refuses NaN and infinite values, naming the first offending component.
+    pub fn check_finite(&self) -> Result<(), EnvError> {
         match self.0.iter().position(|v| !v.is_finite()) {
             Some(index) => {
                 Err(EnvError::ActionNotFinite { index, name: ACTION_NAMES[index], value: self.0[index] })

@@ -99,6 +99,13 @@ impl VecEnv {
         self.slots.iter().map(|s| s.episode).collect()
     }
 
+    /// Makes `run_seed` the run seed (episode seeds derive from it) and resets every environment
+    /// to its episode 0: the same as a new `VecEnv` with `config.seed = run_seed`.
+    pub fn reset_with_seed(&mut self, run_seed: u64) -> Result<Vec<Vec<f32>>, EnvError> {
+        self.run_seed = run_seed;
+        self.reset()
+    }
+
     /// Resets every environment to its episode 0 and returns the observations.
     pub fn reset(&mut self) -> Result<Vec<Vec<f32>>, EnvError> {
         let seed = self.run_seed;

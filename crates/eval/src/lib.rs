@@ -50,6 +50,12 @@ pub fn eval_seed(seed: u64, i: usize) -> u64 {
     derive_seed(seed, "eval_reset", &[i as u64])
 }
 
+/// The seed a learned policy's `reset` gets for the episode with reset seed `episode_seed` (its
+/// own noise, e.g. action-chunk sampling, follows the episode).
+pub fn policy_seed(episode_seed: u64) -> u64 {
+    derive_seed(episode_seed, "policy_noise", &[])
+}
+
 /// One evaluated episode.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct EpisodeResult {
@@ -105,7 +111,7 @@ fn run_episode(
         }
         Actor::Learned(p) => {
             // The policy's own noise (action-chunk sampling) follows the episode's reset seed.
-            p.reset(wiresort_env::rng::derive_seed(seed, "policy_noise", &[]));
+            p.reset(policy_seed(seed));
             None
         }
     };

@@ -154,7 +154,7 @@ pub fn render(
         let mut obs = env.reset(seed)?;
         let mut expert = match &mut policy {
             Some(p) => {
-                p.reset(wiresort_env::rng::derive_seed(seed, "policy_noise", &[]));
+                p.reset(wiresort_eval::policy_seed(seed));
                 None
             }
             None => Some(Expert::for_episode(&orders[ep % orders.len()], &env)),

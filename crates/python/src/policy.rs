@@ -1,0 +1,130 @@
+//! Checkpoints as policies, and evaluation (`wiresort eval`).
+
+use std::path::{Path, PathBuf};
+
+use numpy::PyArray1;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use wiresort_env::{EnvConfig, ObsLayout};
+use wiresort_eval::{Actor, EvalError};
+
+use crate::env::parse_config;
+use crate::errors::{message, path_error};
+
+/// The task a run dir was trained on, and its policy on the CPU (MLP-BC, DPFM-BC or an RL run).
+fn load(dir: &Path) -> PyResult<(EnvConfig, Box<dyn wiresort_policy::Policy>)> {
+    let task = wiresort_rl::policy::run_task(dir).map_err(|e| path_error(dir, e))?;
+    let policy = wiresort_rl::policy::load_any(dir, tch::Device::Cpu, &ObsLayout::for_config(&task))
+        .map_err(|e| path_error(dir, e))?;
+    Ok((task, policy))
+}
+
+/// A trained checkpoint (a `train bc|dpfm|residual|sac` run dir) as a policy: `act(obs)` per
+/// control step, `reset(seed)` at each episode start (it seeds DPFM's sampling noise and clears
+/// the phase tracker and queued action chunks).
+#[pyclass(module = "wiresort._native", unsendable)]
+pub struct Policy {
+    dir: PathBuf,
+    task: EnvConfig,
+    inner: Box<dyn wiresort_policy::Policy>,
+}
+
+#[pymethods]
+impl Policy {
+    /// Loads the checkpoint in the directory `path`.
+    #[new]
+    fn new(path: PathBuf) -> PyResult<Self> {
+        tch::set_num_threads(1);
+        let (task, inner) = load(&path)?;
+        Ok(Self { dir: path, task, inner })
+    }
+
+    /// The checkpoint directory.
+    #[getter]
+    fn path(&self) -> PathBuf {
+        self.dir.clone()
+    }
+
+    /// The task it was trained on, as JSON (make its environment from it).
+    fn config_json(&self) -> PyResult<String> {
+        serde_json::to_string(&self.task.resolved()).map_err(|e| PyValueError::new_err(e.to_string()))
+    }
+
+    /// Starts an episode; `seed` seeds the policy's own sampling noise.
+    fn reset(&mut self, seed: u64) {
+        self.inner.reset(seed);
+    }
+
+    /// The action (float32 (7,)) for the observation `obs` (float32 (D,)).
+    fn act<'py>(&mut self, py: Python<'py>, obs: Vec<f32>) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        let want = ObsLayout::for_config(&self.task).dim();
+        if obs.len() != want {
+            return Err(PyValueError::new_err(format!(
+                "observation has {} values, but {} was trained on {want}",
+                obs.len(),
+                self.dir.display()
+            )));
+        }
+        let inner = &mut self.inner;
+        let a = py.detach(|| inner.act(&obs)).map_err(|e| PyValueError::new_err(message(&e)))?;
+        Ok(PyArray1::from_vec(py, a.to_vec()))
+    }
+}
+
+/// Evaluates the checkpoint in `path` as `wiresort eval --checkpoint PATH` does: `episodes`
+/// held-out episodes with evaluation seed `seed` on `workers` threads (0: one per core), on the
+/// task it was trained on or on `config_json` (which must give the same observations). Returns
+/// the report as JSON (`success_rate`, `per_episode`, …). The GIL is released while it runs.
+#[pyfunction]
+#[pyo3(signature = (path, episodes = 100, seed = 1000, workers = 0, config_json = None))]
+pub fn evaluate(
+    py: Python<'_>,
+    path: PathBuf,
+    episodes: usize,
+    seed: u64,
+    workers: usize,
+    config_json: Option<&str>,
+) -> PyResult<String> {
+    let (trained, _) = load(&path)?;
+    let env_cfg = match config_json {
+        Some(text) => {
+            let cfg = parse_config(text)?;
+            if ObsLayout::for_config(&cfg) != ObsLayout::for_config(&trained) || cfg.task != trained.task {
+                return Err(PyValueError::new_err(format!(
+                    "the config describes the {} task with {} object(s), but {} was trained on the {} task with {}",
+                    cfg.task.name(),
+                    cfg.sticks,
+                    path.display(),
+                    trained.task.name(),
+                    trained.sticks
+                )));
+            }
+            cfg
+        }
+        None => trained,
+    };
+    tch::set_num_threads(1);
+    let make_actor = || -> Result<Actor, EvalError> {
+        let layout = ObsLayout::for_config(&env_cfg);
+        let p = wiresort_rl::policy::load_any(&path, tch::Device::Cpu, &layout)
+            .map_err(|e| EvalError::Setup(e.to_string()))?;
+        Ok(Actor::Learned(p))
+    };
+    let report = py
+        .detach(|| wiresort_eval::evaluate(&env_cfg, &make_actor, episodes, seed, workers, &|_| {}))
+        .map_err(|e| PyValueError::new_err(message(&e)))?;
+    serde_json::to_string(&report).map_err(|e| PyValueError::new_err(e.to_string()))
+}
+
+/// Reset seed of episode `i` of an evaluation with seed `seed` (as `wiresort eval`).
+#[pyfunction]
+pub fn eval_seed(seed: u64, i: usize) -> u64 {
+    wiresort_eval::eval_seed(seed, i)
+}
+
+/// The seed `wiresort eval` passes to a policy's `reset` for the episode with reset seed
+/// `episode_seed`.
+#[pyfunction]
+pub fn policy_seed(episode_seed: u64) -> u64 {
+    wiresort_eval::policy_seed(episode_seed)
+}

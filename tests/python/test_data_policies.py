@@ -1,0 +1,52 @@
+"""Datasets from Python (byte-identical to the CLI, readable as NumPy and by h5py) and
+committed checkpoints evaluated from Python (the same numbers as `wiresort eval`)."""
+
+import json
+
+import numpy as np
+import pytest
+
+import wiresort
+
+
+def test_collect_is_byte_identical_to_the_cli_and_reads_into_numpy(cli, tmp_path):
+    py_file, cli_file = tmp_path / "py.h5", tmp_path / "cli.h5"
+    report = wiresort.collect(py_file, 2, objects=2, order="random", seed=4, workers=1)
+    assert report["demos"] == 2 and py_file.exists()
+    cli("collect", "--sticks", 2, "--episodes", 2, "--order", "random", "--seed", 4, "--workers", 2, "--out", cli_file)
+    assert py_file.read_bytes() == cli_file.read_bytes()
+    meta, demos = wiresort.read_dataset(py_file)
+    assert meta["env_config"]["sticks"] == 2 and meta["order_mode"] == "random"
+    for demo in demos:
+        t = demo["actions"].shape[0]
+        assert demo["obs"].shape == demo["next_obs"].shape == (t, 70) and demo["obs"].dtype == np.float32
+        assert demo["actions"].shape == (t, 7) and demo["rewards"].shape == (t,)
+        assert demo["phase"].dtype == np.uint8 and demo["dones"][-1] == 1 and demo["episode_success"]
+        assert demo["states"].dtype == np.float64 and demo["states"].shape[0] == t
+
+
+def test_h5py_reads_the_same_arrays(tmp_path):
+    h5py = pytest.importorskip("h5py")
+    path = tmp_path / "d.h5"
+    wiresort.collect(path, 1, seed=2, workers=1)
+    _, demos = wiresort.read_dataset(path)
+    with h5py.File(path, "r") as f:
+        np.testing.assert_array_equal(f["data/demo_0/actions"][()], demos[0]["actions"])
+        np.testing.assert_array_equal(f["data/demo_0/obs"][()], demos[0]["obs"])
+
+
+@pytest.mark.parametrize("run", ["results/n1_mlp_obs_dart", "results/w1_mlp_obs"])
+def test_a_committed_checkpoint_reproduces_wiresort_eval(cli, root, run):
+    path = root / run
+    policy = wiresort.Policy(path)
+    ours = wiresort.evaluate(policy, episodes=6, seed=1000, workers=2)
+    theirs = json.loads(cli("eval", "--checkpoint", path, "--episodes", 6, "--seed", 1000, "--json"))
+    assert ours["success_rate"] == theirs["success_rate"] and ours["per_episode"] == theirs["per_episode"]
+    # The Python loop over the same seeds (what any callable policy gets) gives the same episodes.
+    loop = wiresort.evaluate(lambda obs: policy.act(obs), policy.make_env(), episodes=3, seed=1000)
+    loop_policy = wiresort._evaluate_loop(policy, policy.make_env(), 3, 1000)
+    for a, b in zip(loop_policy["per_episode"], theirs["per_episode"][:3]):
+        assert a["seed"] == b["seed"] and a["success"] == b["success"] and a["length"] == b["length"]
+        assert a["ret"] == pytest.approx(b["ret"], rel=1e-9)
+    assert loop["episodes"] == 3
+
