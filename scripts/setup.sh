@@ -86,6 +86,13 @@ then
   say "installing ${PY_TOOLS[*]} into third_party/venv"
   "${PIP[@]}" install -q "${PY_TOOLS[@]}"
 fi
+# robomimic's released loader, for the test that it reads our datasets: without its training
+# dependencies (torchvision, tensorboard, egl_probe), which its dataset module does not import.
+if ! "$TOOLS_VENV/bin/python" -c "import robomimic.utils.dataset" 2>/dev/null; then
+  say "installing robomimic==0.3.0 (dataset loader only) into third_party/venv"
+  "${PIP[@]}" install -q "tqdm==4.70.2" "termcolor==3.4.0"
+  "${PIP[@]}" install -q --no-deps "robomimic==0.3.0"
+fi
 
 # ---- 3. MuJoCo shared library from the PyPI wheel ----------------------------------------------
 if [ ! -f "$MJ_DIR/lib/libmujoco.so.$MUJOCO_VERSION" ] || [ ! -f "$MJ_DIR/VERSION" ] \

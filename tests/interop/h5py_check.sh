@@ -21,7 +21,7 @@ f = h5py.File(sys.argv[1], "r")
 data = f["data"]
 a = data.attrs
 assert a["schema"] == "wiresort-demo", a["schema"]
-assert int(a["schema_version"]) == 1
+assert int(a["schema_version"]) == 2
 index_map = json.loads(a["obs_index_map"])
 d = max(end for _, end in index_map.values())
 assert d == 70, d
@@ -36,14 +36,21 @@ for name in demos:
     g = data[name]
     t = int(g.attrs["num_samples"])
     total += t
-    for key, shape, dtype in [("obs", (t, d), np.float32), ("next_obs", (t, d), np.float32),
-                              ("actions", (t, 7), np.float32), ("rewards", (t,), np.float32),
+    # obs and next_obs: one (T, width) array per index-map field (robomimic's obs/<key> layout).
+    for key in ["obs", "next_obs"]:
+        assert sorted(g[key].keys()) == sorted(index_map), (name, key, list(g[key].keys()))
+        for field, (start, end) in index_map.items():
+            assert g[key][field].shape == (t, end - start) and g[key][field].dtype == np.float32
+    flat = {k: np.concatenate([g[k][f][()] for f in sorted(index_map, key=lambda f: index_map[f][0])], 1)
+            for k in ["obs", "next_obs"]}
+    assert flat["obs"].shape == (t, d)
+    for key, shape, dtype in [("actions", (t, 7), np.float32), ("rewards", (t,), np.float32),
                               ("dones", (t,), np.uint8), ("success", (t,), np.uint8),
                               ("phase", (t,), np.uint8), ("active", (t,), np.uint8)]:
         assert g[key].shape == shape and g[key].dtype == dtype, (name, key, g[key].shape, g[key].dtype)
     assert g["states"].dtype == np.float64 and g["states"].shape[0] == t
     assert g["dones"][-1] == 1 and g["success"][-1] == 1
-    assert np.array_equal(g["obs"][1:], g["next_obs"][:-1])
+    assert np.array_equal(flat["obs"][1:], flat["next_obs"][:-1])
     assert json.loads(g.attrs["order"]) in ([0, 1], [1, 0])
 assert int(a["total"]) == total
 masks = [m.decode("utf-8") for m in f["mask/train"][:]] + list(f["mask/valid"].asstr()[:])

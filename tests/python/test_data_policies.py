@@ -29,10 +29,12 @@ def test_h5py_reads_the_same_arrays(tmp_path):
     h5py = pytest.importorskip("h5py")
     path = tmp_path / "d.h5"
     wiresort.collect(path, 1, seed=2, workers=1)
-    _, demos = wiresort.read_dataset(path)
+    meta, demos = wiresort.read_dataset(path)
     with h5py.File(path, "r") as f:
         np.testing.assert_array_equal(f["data/demo_0/actions"][()], demos[0]["actions"])
-        np.testing.assert_array_equal(f["data/demo_0/obs"][()], demos[0]["obs"])
+        for field in meta["obs_layout"]["fields"]:
+            a, b = field["start"], field["end"]
+            np.testing.assert_array_equal(f["data/demo_0/obs"][field["name"]][()], demos[0]["obs"][:, a:b])
 
 
 @pytest.mark.parametrize("run", ["results/n1_mlp_obs_dart", "results/w1_mlp_obs"])

@@ -31,7 +31,7 @@ pub enum DatasetError {
         found: String,
     },
     /// A dataset from another schema version.
-    #[error("{path}: schema_version {found}, this build reads version {expected}")]
+    #[error("{path}: schema_version {found}, this build reads versions 1 to {expected}")]
     Version {
         /// The file.
         path: PathBuf,

@@ -9,7 +9,7 @@ use wiresort_env::{EnvConfig, ObsLayout};
 
 use crate::demo::Demo;
 use crate::error::DatasetError;
-use crate::schema::{DatasetMeta, SCHEMA, SCHEMA_VERSION};
+use crate::schema::{DatasetMeta, OLDEST_READABLE_VERSION, SCHEMA, SCHEMA_VERSION};
 
 /// An open, validated dataset.
 pub struct DemoFile {
@@ -18,6 +18,8 @@ pub struct DemoFile {
     meta: DatasetMeta,
     names: Vec<String>,
     total: u64,
+    /// Schema version of the file (1: flat `obs` arrays; 2: `obs/<field>` groups).
+    version: u32,
 }
 
 impl std::fmt::Debug for DemoFile {
@@ -44,7 +46,7 @@ impl DemoFile {
             return Err(DatasetError::Schema { path: p, found: schema });
         }
         let version: u32 = read_attr(&data, path, "/data", "schema_version")?;
-        if version != SCHEMA_VERSION {
+        if !(OLDEST_READABLE_VERSION..=SCHEMA_VERSION).contains(&version) {
             return Err(DatasetError::Version { path: p, found: version, expected: SCHEMA_VERSION });
         }
         let invalid = |object: &str, reason: String| DatasetError::Invalid {
@@ -94,7 +96,7 @@ impl DemoFile {
             .filter(|n| n.starts_with("demo_"))
             .collect();
         names.sort_by_key(|n| n[5..].parse::<usize>().unwrap_or(usize::MAX));
-        Ok(Self { path: p, file, meta, names, total })
+        Ok(Self { path: p, file, meta, names, total, version })
     }
 
     /// The file's path.
@@ -142,6 +144,38 @@ impl DemoFile {
         Ok(v.iter().map(|s| s.as_str().to_string()).collect())
     }
 
+    /// Reads the (T, D) observations `key` of the demo group `g`: the flat array of schema 1, or
+    /// the group of one (T, width) array per field of schema 2, put side by side in index-map
+    /// order.
+    fn read_obs(
+        &self,
+        g: &hdf5::Group,
+        object: &str,
+        key: &str,
+        t: usize,
+        d: usize,
+    ) -> Result<Array2<f32>, DatasetError> {
+        let p = &self.path;
+        if self.version == 1 {
+            return read_2d(g, p, object, key, t, Some(d));
+        }
+        let inner = format!("{object}/{key}");
+        let group = g
+            .group(key)
+            .map_err(|_| DatasetError::MissingObject { path: p.clone(), object: inner.clone() })?;
+        let mut out = Array2::<f32>::zeros((t, d));
+        for f in self.meta.obs_layout.fields() {
+            let a: Array2<f32> = read_2d(&group, p, &inner, &f.name, t, Some(f.end - f.start))?;
+            out.slice_mut(ndarray::s![.., f.start..f.end]).assign(&a);
+        }
+        Ok(out)
+    }
+
+    /// The file's schema version.
+    pub fn schema_version(&self) -> u32 {
+        self.version
+    }
+
     /// Reads demo `i` and checks every array's shape against the index map.
     pub fn demo(&self, i: usize) -> Result<Demo, DatasetError> {
         let name = self.names.get(i).ok_or_else(|| DatasetError::Invalid {
@@ -155,8 +189,12 @@ impl DemoFile {
             .group(&object)
             .map_err(|_| DatasetError::MissingObject { path: self.path.clone(), object: object.clone() })?;
         let p = &self.path;
-        let t: u64 = read_attr(&g, p, &object, "num_samples")?;
-        let t = t as usize;
+        let t: i64 = read_attr(&g, p, &object, "num_samples")?;
+        let t = usize::try_from(t).map_err(|_| DatasetError::Invalid {
+            path: p.clone(),
+            object: format!("{object}.num_samples"),
+            reason: format!("{t} is not a length"),
+        })?;
         let d = self.meta.obs_layout.dim();
         let order_text = read_str_attr(&g, p, &object, "order")?;
         let order: Vec<usize> = serde_json::from_str(&order_text).map_err(|e| DatasetError::Invalid {
@@ -168,8 +206,8 @@ impl DemoFile {
             seed: read_attr(&g, p, &object, "seed")?,
             order,
             success: read_attr::<u8>(&g, p, &object, "success")? != 0,
-            obs: read_2d(&g, p, &object, "obs", t, Some(d))?,
-            next_obs: read_2d(&g, p, &object, "next_obs", t, Some(d))?,
+            obs: self.read_obs(&g, &object, "obs", t, d)?,
+            next_obs: self.read_obs(&g, &object, "next_obs", t, d)?,
             actions: read_2d(&g, p, &object, "actions", t, Some(7))?,
             executed_actions: if g.link_exists("executed_actions") {
                 Some(read_2d(&g, p, &object, "executed_actions", t, Some(7))?)

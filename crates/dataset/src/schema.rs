@@ -5,8 +5,12 @@ use wiresort_env::{EnvConfig, ObsLayout};
 
 /// Value of the `/data.schema` attribute.
 pub const SCHEMA: &str = "wiresort-demo";
-/// Schema version this build writes and reads.
-pub const SCHEMA_VERSION: u32 = 1;
+/// Schema version this build writes. Version 2 stores `obs` and `next_obs` as groups of one
+/// (T, width) array per observation field (robomimic's `obs/<key>` layout); version 1 stored
+/// each as one flat (T, D) array and is still read.
+pub const SCHEMA_VERSION: u32 = 2;
+/// Oldest schema version this build reads.
+pub const OLDEST_READABLE_VERSION: u32 = 1;
 
 /// File-level metadata, stored as attributes of `/data` (strings are JSON where structured).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -25,6 +25,8 @@ pub struct DemoWriter {
     seed: u64,
     names: Vec<String>,
     total: u64,
+    /// The observation fields each demo's `obs`/`next_obs` group holds.
+    fields: wiresort_env::ObsLayout,
 }
 
 fn h5err(path: &Path, context: impl Into<String>) -> impl FnOnce(hdf5::Error) -> DatasetError {
@@ -106,7 +108,15 @@ impl DemoWriter {
         write_str_attr(&data, p, "obs_index_map", &meta.obs_layout.to_json().to_string())?;
         write_str_attr(&data, p, "wiresort_version", &meta.wiresort_version)?;
         write_attr(&data, p, "action_noise", &meta.action_noise)?;
-        Ok(Self { file: Some(file), data, tmp: Some(guard), seed: meta.seed, names: Vec::new(), total: 0 })
+        Ok(Self {
+            file: Some(file),
+            data,
+            tmp: Some(guard),
+            seed: meta.seed,
+            names: Vec::new(),
+            total: 0,
+            fields: meta.obs_layout.clone(),
+        })
     }
 
     /// Appends the next demo as `/data/demo_<i>`.
@@ -120,12 +130,14 @@ impl DemoWriter {
             .obj_track_times(false)
             .create(name.as_str())
             .map_err(h5err(p, format!("creating /data/{name}")))?;
-        write_attr(&g, p, "num_samples", &(demo.len() as u64))?;
+        // i64, as robomimic writes it (its index arithmetic on a uint64 wraps around).
+        write_attr(&g, p, "num_samples", &(demo.len() as i64))?;
         write_attr(&g, p, "seed", &demo.seed)?;
         write_str_attr(&g, p, "order", &serde_json::to_string(&demo.order).unwrap_or_default())?;
         write_attr(&g, p, "success", &(demo.success as u8))?;
-        write_array(&g, p, "obs", demo.obs.view())?;
-        write_array(&g, p, "next_obs", demo.next_obs.view())?;
+        for (key, rows) in [("obs", &demo.obs), ("next_obs", &demo.next_obs)] {
+            self.write_fields(&g, p, &format!("/data/{name}/{key}"), key, rows)?;
+        }
         write_array(&g, p, "actions", demo.actions.view())?;
         if let Some(e) = &demo.executed_actions {
             write_array(&g, p, "executed_actions", e.view())?;
@@ -138,6 +150,32 @@ impl DemoWriter {
         write_array(&g, p, "states", demo.states.view())?;
         self.total += demo.len() as u64;
         self.names.push(name);
+        Ok(())
+    }
+
+    /// Writes the (T, D) observations `rows` as the group `key` of `g`: one (T, width) array per
+    /// field of the index map, named as the field (robomimic's `obs/<key>` layout).
+    fn write_fields(
+        &self,
+        g: &hdf5::Group,
+        p: &std::path::Path,
+        object: &str,
+        key: &str,
+        rows: &ndarray::Array2<f32>,
+    ) -> Result<(), DatasetError> {
+        let group = g
+            .create_group_builder()
+            .obj_track_times(false)
+            .create(key)
+            .map_err(h5err(p, format!("creating {object}")))?;
+        for f in self.fields.fields() {
+            write_array(
+                &group,
+                p,
+                &f.name,
+                rows.slice(ndarray::s![.., f.start..f.end]).as_standard_layout().view(),
+            )?;
+        }
         Ok(())
     }
 

@@ -86,7 +86,8 @@ fn same_seed_gives_the_same_bytes_whatever_the_workers() {
     let h = hdf5::File::open(&a).unwrap();
     assert!(!h.group("data").unwrap().create_plist().unwrap().obj_track_times());
     assert!(!h.group("data/demo_0").unwrap().create_plist().unwrap().obj_track_times());
-    assert!(!h.dataset("data/demo_0/obs").unwrap().create_plist().unwrap().obj_track_times());
+    assert!(!h.group("data/demo_0/obs").unwrap().create_plist().unwrap().obj_track_times());
+    assert!(!h.dataset("data/demo_0/obs/eef_pos").unwrap().create_plist().unwrap().obj_track_times());
     std::fs::remove_dir_all(d).ok();
 }
 
@@ -124,6 +125,53 @@ fn open_err(path: &Path) -> String {
 }
 
 #[test]
+fn observations_are_stored_per_field_and_schema_1_files_still_read() {
+    let d = dir("schema");
+    let v2 = d.join("v2.h5");
+    tiny(&v2, 2, OrderMode::Fixed, 1, 1);
+    let (demo, layout) = {
+        let file = DemoFile::open(&v2).unwrap();
+        assert_eq!(file.schema_version(), SCHEMA_VERSION);
+        (file.demo(0).unwrap(), file.meta().obs_layout.clone())
+    };
+    {
+        let f = hdf5::File::open(&v2).unwrap();
+        let obs = f.group("data/demo_0/obs").unwrap();
+        assert_eq!(obs.member_names().unwrap().len(), layout.fields().len());
+        for field in layout.fields() {
+            let a: ndarray::Array2<f32> = obs.dataset(&field.name).unwrap().read_2d().unwrap();
+            assert_eq!(a, demo.obs.slice(ndarray::s![.., field.start..field.end]), "{}", field.name);
+        }
+    }
+    // The same demo as schema 1 wrote it: flat (T, D) arrays.
+    let v1 = d.join("v1.h5");
+    std::fs::copy(&v2, &v1).unwrap();
+    {
+        let f = hdf5::File::open_rw(&v1).unwrap();
+        let data = f.group("data").unwrap();
+        data.delete_attr("schema_version").unwrap();
+        data.new_attr::<u32>().create("schema_version").unwrap().write_scalar(&1u32).unwrap();
+        let g = f.group("data/demo_0").unwrap();
+        for (key, rows) in [("obs", &demo.obs), ("next_obs", &demo.next_obs)] {
+            g.unlink(key).unwrap();
+            g.new_dataset_builder().with_data(rows.view()).create(key).unwrap();
+        }
+    }
+    {
+        let old = DemoFile::open(&v1).unwrap();
+        assert_eq!(old.schema_version(), 1);
+        assert_eq!(old.demo(0).unwrap(), demo);
+    }
+    // A schema-2 file missing one field names it.
+    {
+        let f = hdf5::File::open_rw(&v2).unwrap();
+        f.group("data/demo_0/next_obs").unwrap().unlink("eef_pos").unwrap();
+    }
+    let e = DemoFile::open(&v2).unwrap().demo(0).unwrap_err().to_string();
+    assert!(e.contains("/data/demo_0/next_obs/eef_pos") && e.contains("v2.h5"), "{e}");
+}
+
+#[test]
 fn broken_files_give_clear_errors() {
     let d = dir("broken");
     let good = d.join("good.h5");
@@ -157,7 +205,7 @@ fn broken_files_give_clear_errors() {
         data.new_attr::<u32>().create("schema_version").unwrap().write_scalar(&(SCHEMA_VERSION + 1)).unwrap();
     }
     let e = open_err(&other);
-    assert!(e.contains("schema_version 2") && e.contains("other.h5"), "{e}");
+    assert!(e.contains(&format!("schema_version {}", SCHEMA_VERSION + 1)) && e.contains("other.h5"), "{e}");
     let foreign = d.join("foreign.h5");
     hdf5::File::create(&foreign).unwrap().create_group("data").unwrap();
     assert!(open_err(&foreign).contains("not a wiresort dataset"));
