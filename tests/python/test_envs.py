@@ -93,3 +93,12 @@ def test_vector_env_matches_single_envs_and_autoresets_in_the_same_step():
                 np.testing.assert_array_equal(obs[i], e.reset(seed=wiresort.episode_seed(5, i, 1))[0])
     assert trunc.all() and info["_final_obs"].all()
     assert venv.metadata["autoreset_mode"] == gym.vector.AutoresetMode.SAME_STEP
+
+
+def test_make_imports_the_package_itself():
+    import subprocess
+    import sys
+
+    code = "import gymnasium as gym; e = gym.make('wiresort:wiresort/Wires-N1-v0'); print(e.reset(seed=0)[0].shape)"
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout
+    assert out.strip().startswith("(")

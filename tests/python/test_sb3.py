@@ -14,7 +14,7 @@ def test_sac_on_a_gym_env():
     env = gym.make("wiresort/Sticks-N1-v0", horizon=100)
     model = sb3.SAC("MlpPolicy", env, learning_starts=200, batch_size=64, policy_kwargs={"net_arch": [64, 64]},
                     train_freq=4, seed=0, device="cpu")
-    model.learn(1_200)
+    model.learn(2_000)
     action, _ = model.predict(env.reset(seed=0)[0], deterministic=True)
     assert action.shape == (7,) and np.all(np.abs(action) <= 1)
 
