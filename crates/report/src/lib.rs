@@ -379,6 +379,8 @@ pub fn write_report(dir: &Path, force: bool) -> Result<PathBuf, ReportError> {
     } else if dir.join("summary.json").is_file() && read_json(&dir.join("summary.json"))?.as_array().is_some()
     {
         sweep_section(&mut doc, dir)?;
+    } else if dir.join("scaling.json").is_file() {
+        scaling_section(&mut doc, dir)?;
     } else if dir.join("rl_policy.json").is_file() {
         let _ = writeln!(doc.md, "# wiresort RL run `{}`\n", dir.display());
         rl_section(&mut doc, "run", dir)?;
@@ -388,7 +390,7 @@ pub fn write_report(dir: &Path, force: bool) -> Result<PathBuf, ReportError> {
         bc_section(&mut doc, "run", dir)?;
         add_run_evals(&mut doc, dir)?;
     } else {
-        return Err(input(dir)("not a pipeline, sweep or run directory (no pipeline.json, summary.json, rl_policy.json or checkpoint.json)".into()));
+        return Err(input(dir)("not a pipeline, sweep, scaling or run directory (no pipeline.json, summary.json, scaling.json, rl_policy.json or checkpoint.json)".into()));
     }
     let md = doc.path("report.md")?;
     wiresort_io::atomic_write(&md, doc.md.as_bytes())?;
@@ -439,6 +441,86 @@ fn add_run_evals(doc: &mut Doc, dir: &Path) -> Result<(), ReportError> {
 }
 
 /// A sweep dir: `summary.json` rows with `alpha`, `offline_frac`, `success`.
+/// `scaling.json`: success against the number of demonstrations, one series per method.
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ScalingSpec {
+    /// Title of the report.
+    title: String,
+    /// One point per (series, demos).
+    points: Vec<ScalingPoint>,
+}
+
+/// One trained policy of a data-scaling study.
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ScalingPoint {
+    /// Series (method and task), e.g. `MLP-BC, N = 1`.
+    series: String,
+    /// Demonstrations it was trained on.
+    demos: usize,
+    /// Its `wiresort eval --out` files (relative to the directory), pooled.
+    evals: Vec<PathBuf>,
+}
+
+/// A data-scaling directory: a table with Wilson intervals and `scaling.png`.
+fn scaling_section(doc: &mut Doc, dir: &Path) -> Result<(), ReportError> {
+    let path = dir.join("scaling.json");
+    let text = std::fs::read_to_string(&path).map_err(|e| input(&path)(e.to_string()))?;
+    let spec: ScalingSpec = serde_json::from_str(&text).map_err(|e| input(&path)(e.to_string()))?;
+    let _ = writeln!(
+        doc.md,
+        "# {}
+
+| series | demos | success | 95 % interval | episodes |
+|---|---|---|---|---|",
+        spec.title
+    );
+    let mut series: Vec<Series> = Vec::new();
+    for p in &spec.points {
+        let (mut k, mut n) = (0, 0);
+        for e in &p.evals {
+            let ev = read_eval(&p.series, &dir.join(e))?;
+            (k, n) = (k + ev.successes, n + ev.episodes);
+        }
+        let (lo, hi) = stats::wilson(k, n);
+        let rate = k as f64 / n.max(1) as f64;
+        let _ = writeln!(
+            doc.md,
+            "| {} | {} | {:.1} % | {:.0}–{:.0} % | {n} |",
+            p.series,
+            p.demos,
+            100.0 * rate,
+            100.0 * lo,
+            100.0 * hi
+        );
+        match series.iter_mut().find(|s| s.name == p.series) {
+            Some(s) => s.points.push((p.demos as f64, rate)),
+            None => series.push(Series {
+                name: p.series.clone(),
+                points: vec![(p.demos as f64, rate)],
+                dots: false,
+            }),
+        }
+    }
+    for s in &mut series {
+        s.points.sort_by(|a, b| a.0.total_cmp(&b.0));
+    }
+    doc.md.push('\n');
+    plot::panels_png(
+        &doc.path("scaling.png")?,
+        (1, 1),
+        &[Panel {
+            title: "success against demonstrations".into(),
+            x: "demonstrations".into(),
+            y: "success rate".into(),
+            series,
+        }],
+    )?;
+    doc.image("scaling.png", "data scaling");
+    Ok(())
+}
+
 fn sweep_section(doc: &mut Doc, dir: &Path) -> Result<(), ReportError> {
     let rows = read_json(&dir.join("summary.json"))?;
     let rows = rows.as_array().cloned().unwrap_or_default();

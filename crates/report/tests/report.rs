@@ -49,3 +49,38 @@ fn a_pipeline_report_has_its_tables_and_plots() {
     assert!(e.contains("not a pipeline, sweep or run directory"), "{e}");
     std::fs::remove_dir_all(&d).ok();
 }
+
+/// An eval file with `k` successes of `n` episodes (the fields `wiresort eval --out` writes).
+fn eval_file(path: &std::path::Path, k: usize, n: usize) {
+    let per: Vec<_> = (0..n)
+        .map(|i| serde_json::json!({"seed": i, "success": i < k, "ret": 1.0, "length": 100, "final_phase": null}))
+        .collect();
+    let v = serde_json::json!({"success_rate": k as f64 / n as f64, "return_mean": 1.0, "per_episode": per});
+    std::fs::write(path, v.to_string()).unwrap();
+}
+
+#[test]
+fn a_scaling_report_pools_evals_per_point_and_plots_each_series() {
+    let d = std::env::temp_dir().join(format!("wiresort-scaling-{}", std::process::id()));
+    std::fs::remove_dir_all(&d).ok();
+    std::fs::create_dir_all(&d).unwrap();
+    for (name, k) in [("a50", 10), ("a200", 40), ("a200b", 30), ("b200", 45)] {
+        eval_file(&d.join(format!("{name}.json")), k, 50);
+    }
+    let spec = serde_json::json!({"title": "scaling test", "points": [
+        {"series": "MLP", "demos": 200, "evals": ["a200.json", "a200b.json"]},
+        {"series": "MLP", "demos": 50, "evals": ["a50.json"]},
+        {"series": "DPFM", "demos": 200, "evals": ["b200.json"]},
+    ]});
+    std::fs::write(d.join("scaling.json"), spec.to_string()).unwrap();
+    let text = std::fs::read_to_string(wiresort_report::write_report(&d, false).unwrap()).unwrap();
+    // 40 + 30 of 100 pooled: 70 %, Wilson 60–78 %.
+    assert!(text.contains("| MLP | 200 | 70.0 % | 60–78 % | 100 |"), "{text}");
+    assert!(text.contains("| MLP | 50 | 20.0 % |") && text.contains("| DPFM | 200 | 90.0 % |"), "{text}");
+    assert_eq!(png_size(&std::fs::read(d.join("scaling.png")).unwrap()), (900, 540));
+    // An unknown key is refused, naming the file.
+    std::fs::write(d.join("scaling.json"), r#"{"title": "x", "points": [], "extra": 1}"#).unwrap();
+    let e = wiresort_report::write_report(&d, false).unwrap_err().to_string();
+    assert!(e.contains("scaling.json") && e.contains("extra"), "{e}");
+    std::fs::remove_dir_all(&d).ok();
+}
