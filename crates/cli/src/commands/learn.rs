@@ -240,6 +240,10 @@ pub struct TrainBcArgs {
     /// Default: 64,64 on wire datasets (N = 2: 46 % flat → 73 %, docs/results.md), none on sticks.
     #[arg(long, value_delimiter = ',', value_parser = parse_width)]
     object_encoder: Option<Vec<Option<usize>>>,
+    /// Observation-noise augmentation: std of Gaussian noise added to every training batch's
+    /// normalised observation (units of each value's std; not to the obs+phase one-hots).
+    #[arg(long, default_value_t = 0.0)]
+    obs_noise: f64,
 }
 
 /// The object encoder's widths for `train bc`: as given, else the task's default (the task read
@@ -356,6 +360,7 @@ pub fn bc(args: &TrainBcArgs) -> Result<()> {
             hidden: args.hidden.clone(),
             object_encoder: object_encoder(args.object_encoder.as_deref(), &c.dataset)?,
         },
+        obs_noise: args.obs_noise,
     };
     c.run(|device, on_epoch| train_bc(&c.dataset, &c.out, &cfg, device, c.resume, on_epoch))
 }
