@@ -14,7 +14,6 @@ use crate::checkpoint::{self, CheckpointMeta, ModelConfig};
 use crate::condition::{Condition, ContextDropout, ContextTraining};
 use crate::data::{Split, normalized_tensor};
 use crate::error::PolicyError;
-use crate::features::Features;
 use crate::fit::{EpochMetrics, Objective, TrainConfig, TrainReport, fit};
 use crate::mlp::{Mlp, MlpConfig};
 use crate::normalizer::{NormKind, Normalizer};
@@ -38,9 +37,6 @@ pub struct BcConfig {
     /// out of the JSON then, so configs and pipeline hashes from before it are unchanged).
     #[serde(skip_serializing_if = "is_zero")]
     pub obs_noise: f64,
-    /// Derived inputs appended after the observation (left out of the JSON when none).
-    #[serde(skip_serializing_if = "Features::is_none")]
-    pub features: Features,
 }
 
 /// MLP-BC as an [`Objective`]: inputs (N, D') and targets (N, 7), both normalised, on the device.
@@ -127,7 +123,7 @@ pub fn train_bc(
         )));
     }
     let f = DemoFile::open(dataset)?;
-    let (train, valid) = Split::train_valid(&f, cfg.condition, cfg.features)?;
+    let (train, valid) = Split::train_valid(&f, cfg.condition)?;
     let (xt, yt) = (train.flat_inputs()?, train.flat_actions()?);
     let (input_norm, context) =
         cfg.context.fit(cfg.condition, xt.view(), cfg.norm, f.meta().env_config.sticks)?;
@@ -148,7 +144,6 @@ pub fn train_bc(
         &f,
         yt.view(),
     )?;
-    let meta = CheckpointMeta { features: cfg.features, ..meta };
     let mut obj = BcObjective {
         x: normalized_tensor(&xt, &meta.input_norm, device),
         y: normalized_tensor(&yt, &meta.action_norm, device),

@@ -57,9 +57,6 @@ pub struct CheckpointMeta {
     pub gripper_levels: Option<GripperLevels>,
     /// Stick order the phase tracker assumes (`Some` for fixed-order data, `None` to infer).
     pub tracker_order: Option<Vec<usize>>,
-    /// Derived inputs appended after the observation ([`crate::Features`]; absent: none).
-    #[serde(default, skip_serializing_if = "crate::Features::is_none")]
-    pub features: crate::Features,
     /// Dataset the policy was trained on.
     pub dataset: String,
     /// FNV-1a 64 fingerprint of the dataset file's bytes.
@@ -95,7 +92,6 @@ impl CheckpointMeta {
             gripper_levels: GripperLevels::of_labels(actions.column(6).iter().copied()),
             tracker_order: (m.order_mode == OrderMode::Fixed.name())
                 .then(|| (0..m.env_config.sticks).collect()),
-            features: crate::Features::None,
             dataset: f.path().display().to_string(),
             dataset_fingerprint: fingerprint(f.path())?,
             epoch: 0,

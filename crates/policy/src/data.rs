@@ -8,14 +8,12 @@ use wiresort_oracle::{Phase, context_one_hot};
 
 use crate::condition::Condition;
 use crate::error::PolicyError;
-use crate::features::Features;
 use crate::normalizer::Normalizer;
 
 /// One split, demo by demo.
 #[derive(Debug, Clone)]
 pub struct Split {
-    /// Policy inputs of each demo, (T_k, D') with D' = `condition.input_dim(D + F, N)` (F: the
-    /// derived features' width).
+    /// Policy inputs of each demo, (T_k, D') with D' = `condition.input_dim(D, N)`.
     pub inputs: Vec<Array2<f32>>,
     /// Expert actions of each demo, (T_k, 7).
     pub actions: Vec<Array2<f32>>,
@@ -28,16 +26,9 @@ fn invalid(e: impl std::fmt::Display) -> PolicyError {
 }
 
 impl Split {
-    /// Loads the demos `names` of `f`, with `features` appended to every observation.
-    pub fn load(
-        f: &DemoFile,
-        names: &[String],
-        cond: Condition,
-        features: Features,
-    ) -> Result<Self, PolicyError> {
+    /// Loads the demos `names` of `f`.
+    pub fn load(f: &DemoFile, names: &[String], cond: Condition) -> Result<Self, PolicyError> {
         let sticks = f.meta().env_config.sticks;
-        let layout = &f.meta().obs_layout;
-        features.check(layout)?;
         let mut s = Split { inputs: Vec::new(), actions: Vec::new(), phases: Vec::new() };
         for name in names {
             let i = f.names().iter().position(|n| n == name).ok_or_else(|| {
@@ -47,20 +38,8 @@ impl Split {
                 ))
             })?;
             let d = f.demo(i)?;
-            let obs = if features.is_none() {
-                d.obs.clone()
-            } else {
-                let width = layout.dim() + features.dim(layout);
-                let mut v = Vec::with_capacity(d.len() * width);
-                for row in d.obs.rows() {
-                    let row = row.to_vec();
-                    v.extend_from_slice(&row);
-                    features.append(&row, layout, &mut v);
-                }
-                Array2::from_shape_vec((d.len(), width), v).map_err(invalid)?
-            };
             let x = match cond {
-                Condition::Obs => obs,
+                Condition::Obs => d.obs.clone(),
                 Condition::ObsPhase => {
                     let ctx: Vec<f32> = d
                         .phase
@@ -72,7 +51,7 @@ impl Split {
                         .collect();
                     let ctx =
                         Array2::from_shape_vec((d.len(), Phase::COUNT + sticks), ctx).map_err(invalid)?;
-                    concatenate(Axis(1), &[obs.view(), ctx.view()]).map_err(invalid)?
+                    concatenate(Axis(1), &[d.obs.view(), ctx.view()]).map_err(invalid)?
                 }
             };
             s.inputs.push(x);
@@ -87,15 +66,10 @@ impl Split {
 
     /// The training split and the validation split (the training split again when the dataset
     /// has no validation demos).
-    pub fn train_valid(
-        f: &DemoFile,
-        cond: Condition,
-        features: Features,
-    ) -> Result<(Self, Self), PolicyError> {
-        let train = Self::load(f, &f.mask("train")?, cond, features)?;
+    pub fn train_valid(f: &DemoFile, cond: Condition) -> Result<(Self, Self), PolicyError> {
+        let train = Self::load(f, &f.mask("train")?, cond)?;
         let valid_names = f.mask("valid")?;
-        let valid =
-            if valid_names.is_empty() { train.clone() } else { Self::load(f, &valid_names, cond, features)? };
+        let valid = if valid_names.is_empty() { train.clone() } else { Self::load(f, &valid_names, cond)? };
         Ok((train, valid))
     }
 

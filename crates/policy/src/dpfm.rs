@@ -222,7 +222,7 @@ pub fn train_dpfm(
         )));
     }
     let f = DemoFile::open(dataset)?;
-    let (train, valid) = Split::train_valid(&f, cfg.condition, crate::Features::None)?;
+    let (train, valid) = Split::train_valid(&f, cfg.condition)?;
     let h = cfg.model.chunk.horizon;
     let (xt, yt, mt) = chunk_split(&train, h, cfg.stop_at_boundary)?;
     let (xv, yv, mv) = chunk_split(&valid, h, cfg.stop_at_boundary)?;

@@ -50,8 +50,7 @@ impl InputPipeline {
 
     /// Network input dimension D'.
     pub fn input_dim(&self) -> usize {
-        let layout = &self.meta.obs_layout;
-        self.meta.condition.input_dim(layout.dim() + self.meta.features.dim(layout), layout.sticks())
+        self.meta.condition.input_dim(self.meta.obs_layout.dim(), self.meta.obs_layout.sticks())
     }
 
     /// Restarts the phase tracker.
@@ -91,7 +90,6 @@ impl InputPipeline {
             return Err(self.layout_error(obs.len()));
         }
         let mut x = obs.to_vec();
-        self.meta.features.append(obs, &self.meta.obs_layout, &mut x);
         if let Some(t) = self.tracker.as_mut() {
             let (phase, active) = t.update(obs)?;
             x.extend(context_one_hot(phase, active, t.sticks()));

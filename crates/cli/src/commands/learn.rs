@@ -244,28 +244,6 @@ pub struct TrainBcArgs {
     /// normalised observation (units of each value's std; not to the obs+phase one-hots).
     #[arg(long, default_value_t = 0.0)]
     obs_noise: f64,
-    /// Derived inputs appended to the observation: `relative-yaw` (sticks) gives the hand's
-    /// heading and each stick's heading relative to it as half-turn-periodic cos/sin pairs.
-    #[arg(long, value_enum, default_value_t = FeaturesArg::None)]
-    features: FeaturesArg,
-}
-
-/// `--features` values.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum FeaturesArg {
-    /// The observation only.
-    None,
-    /// Hand heading and hand-to-stick headings (cos 2θ, sin 2θ).
-    RelativeYaw,
-}
-
-impl From<FeaturesArg> for wiresort_policy::Features {
-    fn from(f: FeaturesArg) -> Self {
-        match f {
-            FeaturesArg::None => wiresort_policy::Features::None,
-            FeaturesArg::RelativeYaw => wiresort_policy::Features::RelativeYaw,
-        }
-    }
 }
 
 /// The object encoder's widths for `train bc`: as given, else the task's default (the task read
@@ -383,7 +361,6 @@ pub fn bc(args: &TrainBcArgs) -> Result<()> {
             object_encoder: object_encoder(args.object_encoder.as_deref(), &c.dataset)?,
         },
         obs_noise: args.obs_noise,
-        features: args.features.into(),
     };
     c.run(|device, on_epoch| train_bc(&c.dataset, &c.out, &cfg, device, c.resume, on_epoch))
 }
