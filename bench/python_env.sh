@@ -61,7 +61,7 @@ for name, k, peer in rows:
     if r is None:
         continue
     ratio = f"{m(r, 'steps_per_second') / m(runs[peer], 'steps_per_second'):.2f}×" if peer else ""
-    print(f"| {name} | {r[0]['envs']} | {m(r, 'steps_per_second'):.0f} | {m(r, 'steps_per_cpu_second'):.0f} | {ratio} |")
+    print(f"| {name} | {r[0].get('envs', 1)} | {m(r, 'steps_per_second'):.0f} | {m(r, 'steps_per_cpu_second'):.0f} | {ratio} |")
 if runs["robosuite"]:
     x = m(runs["py1"], "steps_per_cpu_second") / m(runs["robosuite"], "steps_per_cpu_second")
     print(f"\nwiresort from Python / robosuite Lift, control steps per CPU-second: {x:.1f}×")
