@@ -46,7 +46,7 @@ fn a_pipeline_report_has_its_tables_and_plots() {
         assert_eq!(png_size(&bytes), size, "{f}");
     }
     let e = wiresort_report::write_report(&d.join("collect"), false).unwrap_err().to_string();
-    assert!(e.contains("not a pipeline, sweep or run directory"), "{e}");
+    assert!(e.contains("not a pipeline, sweep, scaling or run directory"), "{e}");
     std::fs::remove_dir_all(&d).ok();
 }
 
