@@ -85,7 +85,7 @@ pub fn evaluate(
     workers: usize,
     config_json: Option<&str>,
 ) -> PyResult<String> {
-    let (trained, _) = load(&path)?;
+    let trained = wiresort_rl::policy::run_task(&path).map_err(|e| path_error(&path, e))?;
     let env_cfg = match config_json {
         Some(text) => {
             let cfg = parse_config(text)?;
