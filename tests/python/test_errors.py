@@ -81,3 +81,5 @@ def test_corrupt_dataset_and_checkpoint_for_another_task(tmp_path, root):
         policy.act(np.zeros(70, np.float32))
     with pytest.raises(ValueError, match="trained on the sticks task with 1"):
         wiresort.evaluate(policy, wiresort.WireSortEnv(objects=2), episodes=1)
+    with pytest.raises(ValueError, match="trained on the sticks task with 1"):
+        wiresort.evaluate(policy, gym.make("wiresort/Sticks-N2-v0"), episodes=1)

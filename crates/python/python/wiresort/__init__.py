@@ -209,7 +209,7 @@ def evaluate(
     ``failures_by_phase`` and ``per_episode``.
     """
     if isinstance(policy, Policy):
-        cfg = None if env is None else json.dumps(env.config)
+        cfg = None if env is None else json.dumps(getattr(env, "unwrapped", env).config)
         return json.loads(_native.evaluate(policy.path, int(episodes), int(seed), int(workers), cfg))
     if env is None:
         raise ValueError("evaluating a Python callable needs env=")
