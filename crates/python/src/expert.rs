@@ -1,6 +1,6 @@
 //! The scripted expert and the observation-driven phase tracker.
 
-use numpy::PyArray1;
+use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use wiresort_oracle::OracleConfig;
@@ -77,8 +77,9 @@ impl PhaseTracker {
     }
 
     /// `(phase, active)` of the step whose observation is `obs` (float32 (D,)).
-    fn update(&mut self, obs: Vec<f32>) -> PyResult<(&'static str, usize)> {
-        let (phase, active) = self.inner.update(&obs).map_err(value_error)?;
+    fn update(&mut self, obs: PyReadonlyArray1<'_, f32>) -> PyResult<(&'static str, usize)> {
+        let obs = obs.as_slice().map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let (phase, active) = self.inner.update(obs).map_err(value_error)?;
         Ok((phase.name(), active))
     }
 }

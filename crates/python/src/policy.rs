@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use numpy::PyArray1;
+use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use wiresort_env::{EnvConfig, ObsLayout};
@@ -56,7 +56,12 @@ impl Policy {
     }
 
     /// The action (float32 (7,)) for the observation `obs` (float32 (D,)).
-    fn act<'py>(&mut self, py: Python<'py>, obs: Vec<f32>) -> PyResult<Bound<'py, PyArray1<f32>>> {
+    fn act<'py>(
+        &mut self,
+        py: Python<'py>,
+        obs: PyReadonlyArray1<'py, f32>,
+    ) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        let obs = obs.as_slice().map_err(|e| PyValueError::new_err(e.to_string()))?;
         let want = ObsLayout::for_config(&self.task).dim();
         if obs.len() != want {
             return Err(PyValueError::new_err(format!(
@@ -66,7 +71,7 @@ impl Policy {
             )));
         }
         let inner = &mut self.inner;
-        let a = py.detach(|| inner.act(&obs)).map_err(|e| PyValueError::new_err(message(&e)))?;
+        let a = py.detach(|| inner.act(obs)).map_err(|e| PyValueError::new_err(message(&e)))?;
         Ok(PyArray1::from_vec(py, a.to_vec()))
     }
 }

@@ -91,7 +91,7 @@ class PhaseTracker:
 
     def update(self, obs: np.ndarray) -> tuple[str, int]:
         """``(phase name, active object)`` for the observation ``obs`` (D,)."""
-        return self._native.update(np.asarray(obs, dtype=np.float32).tolist())
+        return self._native.update(np.ascontiguousarray(obs, dtype=np.float32).reshape(-1))
 
 
 def _native_env(env: Any) -> _native.Env:
@@ -178,7 +178,7 @@ class Policy:
         self._native.reset(int(seed))
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        return self._native.act(np.asarray(obs, dtype=np.float32).reshape(-1).tolist())
+        return self._native.act(np.ascontiguousarray(obs, dtype=np.float32).reshape(-1))
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         return self.act(obs)
