@@ -109,6 +109,20 @@ impl Default for EnvConfig {
     }
 }
 
+/// `base` with the top-level fields named in `overrides` replaced, through serde: a field `T` does
+/// not have is an error naming it where `T` denies unknown fields. Any serde config (the task's,
+/// the RL trainer's, the expert's) is overlaid this way.
+pub fn overlay<T: Serialize + serde::de::DeserializeOwned>(
+    base: &T,
+    overrides: &serde_json::Map<String, serde_json::Value>,
+) -> Result<T, serde_json::Error> {
+    let mut v = serde_json::to_value(base)?;
+    for (k, x) in overrides {
+        v[k] = x.clone();
+    }
+    serde_json::from_value(v)
+}
+
 /// The default start region of stick `i` of `n`: stick 0 on the −Y side, stick 1 on +Y, further
 /// sticks alternate sides. One stick may start anywhere in the reachable band of the table.
 pub fn default_init_region(i: usize, n: usize) -> InitRegion {
@@ -238,11 +252,7 @@ impl EnvConfig {
         &self,
         overrides: &serde_json::Map<String, serde_json::Value>,
     ) -> Result<Self, ConfigError> {
-        let mut v = serde_json::to_value(self).map_err(|e| ConfigError::Parse(e.to_string()))?;
-        for (k, x) in overrides {
-            v[k] = x.clone();
-        }
-        let c: Self = serde_json::from_value(v).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        let c = overlay(self, overrides).map_err(|e| ConfigError::Parse(e.to_string()))?;
         c.validate()?;
         Ok(c)
     }

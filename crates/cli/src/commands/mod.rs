@@ -25,9 +25,6 @@ pub fn overlay_json<T: serde::Serialize + serde::de::DeserializeOwned>(
     let Some(over) = over.as_object() else {
         anyhow::bail!("{}: expected a JSON object of {what} fields", path.display())
     };
-    let mut v = serde_json::to_value(base)?;
-    for (k, x) in over {
-        v[k] = x.clone();
-    }
-    serde_json::from_value(v).with_context(|| format!("{}: invalid {what} config", path.display()))
+    wiresort_env::config::overlay(&base, over)
+        .with_context(|| format!("{}: invalid {what} config", path.display()))
 }
