@@ -11,6 +11,8 @@ echo "[test] cargo clippy --all-targets -- -D warnings"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 echo "[test] cargo test"
 cargo test --workspace --locked
+echo "[test] Slurm launcher on a one-node Slurm (tests/slurm/run.sh)"
+bash tests/slurm/run.sh
 echo "[test] Python package (pytest)"
 bash tests/python/run.sh
 echo "[test] h5py interop"

@@ -97,8 +97,20 @@ enum TrainCommand {
 
 #[derive(Subcommand, Debug)]
 enum SweepCommand {
-    /// Residual TD3 over a grid of residual scales × offline fractions (one run dir each).
-    Residual(commands::rl::SweepResidualArgs),
+    /// Run a `train …` or `eval …` command over seeds and a grid of its flags, one run dir per
+    /// point, here or as a Slurm job array; again to continue (done points are skipped,
+    /// interrupted ones resume).
+    Run(commands::sweep::SweepRunArgs),
+    /// Residual TD3 over residual scales × offline fractions × seeds (`sweep run` of
+    /// `train residual`).
+    Residual(Box<commands::rl::SweepResidualArgs>),
+    /// Pending / running / done / failed per point (state files, squeue, scontrol, sacct).
+    Status(commands::sweep::SweepDirArgs),
+    /// Mean, standard deviation and 95 % interval across seeds per grid point (summary.json and
+    /// a table; `wiresort report DIR` plots it).
+    Summary(commands::sweep::SweepDirArgs),
+    /// Run one point of a sweep: what each Slurm array task runs.
+    Task(commands::sweep::SweepTaskArgs),
 }
 
 #[derive(Subcommand, Debug)]
@@ -190,6 +202,17 @@ impl TaskArgs {
     }
 }
 
+/// Runs a wiresort command given as arguments (without the program name) in this process: how
+/// a sweep runs its points.
+pub(crate) fn dispatch(args: &[String]) -> Result<()> {
+    let cli = Cli::try_parse_from(std::iter::once("wiresort".to_string()).chain(args.iter().cloned()))
+        .map_err(|e| anyhow::anyhow!("wiresort {}: {}", args.join(" "), e.render().to_string().trim()))?;
+    let quiet = progress::quiet();
+    let result = run(Cli { quiet: cli.quiet || quiet, ..cli });
+    progress::set_quiet(quiet);
+    result
+}
+
 fn run(cli: Cli) -> Result<()> {
     progress::set_quiet(cli.quiet);
     match cli.command {
@@ -206,7 +229,11 @@ fn run(cli: Cli) -> Result<()> {
         Command::Train(TrainCommand::Dpfm(a)) => commands::learn::dpfm(&a),
         Command::Train(TrainCommand::Residual(a)) => commands::rl::residual(&a),
         Command::Train(TrainCommand::Sac(a)) => commands::rl::sac(&a),
+        Command::Sweep(SweepCommand::Run(a)) => commands::sweep::run(&a),
         Command::Sweep(SweepCommand::Residual(a)) => commands::rl::sweep(&a),
+        Command::Sweep(SweepCommand::Status(a)) => commands::sweep::status(&a),
+        Command::Sweep(SweepCommand::Summary(a)) => commands::sweep::summary(&a),
+        Command::Sweep(SweepCommand::Task(a)) => commands::sweep::task(&a),
         Command::Eval(a) => commands::learn::eval(&a),
         Command::Pipeline(a) => commands::pipeline::run(&a),
         Command::Report(a) => commands::report::run(&a),

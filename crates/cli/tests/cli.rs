@@ -139,6 +139,8 @@ fn help_explains_every_subcommand() {
         (&["train", "residual", "--help"][..], "--offline-frac"),
         (&["train", "sac", "--help"][..], "--preset"),
         (&["sweep", "residual", "--help"][..], "--alphas"),
+        (&["sweep", "run", "--help"][..], "--launcher"),
+        (&["sweep", "run", "--help"][..], "--sbatch-arg"),
         (&["pipeline", "--help"][..], "quick"),
         (&["bench", "rl", "--help"][..], "--obs-dim"),
     ] {

@@ -232,7 +232,7 @@ fn trainers_write_only_into_new_empty_or_their_own_run_dirs() {
     ok(&wiresort(&["report", s(&run)]));
     assert!(std::fs::read_to_string(run.join("report.md")).unwrap().contains("# wiresort BC run"));
 
-    // A sweep into a folder with a foreign summary.json is refused before any training.
+    // A sweep into a folder of other files (a foreign summary.json) is refused before any training.
     let sweep = d.join("sweep");
     std::fs::create_dir_all(&sweep).unwrap();
     std::fs::write(sweep.join("summary.json"), b"[]").unwrap();
@@ -252,7 +252,7 @@ fn trainers_write_only_into_new_empty_or_their_own_run_dirs() {
         "--steps",
         "10",
     ]);
-    assert!(refused(&o).contains("summary.json"));
+    assert!(refused(&o).contains("holds no sweep.json"));
     assert_eq!(std::fs::read_dir(&sweep).unwrap().count(), 1, "nothing trained or written");
 
     // A pipeline into a non-empty folder that holds no pipeline.

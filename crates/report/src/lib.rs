@@ -376,8 +376,7 @@ pub fn write_report(dir: &Path, force: bool) -> Result<PathBuf, ReportError> {
             }
             if n == "residual" { rl_section(&mut doc, n, &run)? } else { bc_section(&mut doc, n, &run)? }
         }
-    } else if dir.join("summary.json").is_file() && read_json(&dir.join("summary.json"))?.as_array().is_some()
-    {
+    } else if dir.join(wiresort_sweep::spec::SPEC_JSON).is_file() {
         sweep_section(&mut doc, dir)?;
     } else if dir.join("scaling.json").is_file() {
         scaling_section(&mut doc, dir)?;
@@ -390,7 +389,7 @@ pub fn write_report(dir: &Path, force: bool) -> Result<PathBuf, ReportError> {
         bc_section(&mut doc, "run", dir)?;
         add_run_evals(&mut doc, dir)?;
     } else {
-        return Err(input(dir)("not a pipeline, sweep, scaling or run directory (no pipeline.json, summary.json, scaling.json, rl_policy.json or checkpoint.json)".into()));
+        return Err(input(dir)("not a pipeline, sweep, scaling or run directory (no pipeline.json, sweep.json, scaling.json, rl_policy.json or checkpoint.json)".into()));
     }
     let md = doc.path("report.md")?;
     wiresort_io::atomic_write(&md, doc.md.as_bytes())?;
@@ -522,49 +521,35 @@ fn scaling_section(doc: &mut Doc, dir: &Path) -> Result<(), ReportError> {
 }
 
 fn sweep_section(doc: &mut Doc, dir: &Path) -> Result<(), ReportError> {
-    let rows = read_json(&dir.join("summary.json"))?;
-    let rows = rows.as_array().cloned().unwrap_or_default();
+    let spec = wiresort_sweep::SweepSpec::load(dir).map_err(|e| input(dir)(e.to_string()))?;
+    let groups = wiresort_sweep::summarise(&spec, dir).map_err(|e| input(dir)(e.to_string()))?;
     let _ = writeln!(
         doc.md,
-        "# wiresort sweep `{}`\n\n| α | offline fraction | success | return |\n|---|---|---|---|",
-        dir.display()
+        "# wiresort sweep `{}`\n\n`wiresort {}` over {} seed(s) per grid point ({} points). Success per seed on its own held-out episodes; mean, standard deviation and 95 % t-interval across seeds.\n\n{}",
+        dir.display(),
+        spec.command.join(" "),
+        spec.seeds.len(),
+        spec.points.len(),
+        wiresort_sweep::summary::markdown(&groups)
     );
-    let mut fracs: Vec<f64> = rows.iter().map(|r| num(r, "offline_frac")).collect();
-    fracs.sort_by(f64::total_cmp);
-    fracs.dedup();
-    for r in &rows {
-        let _ = writeln!(
-            doc.md,
-            "| {} | {} | {:.1} % | {:.1} |",
-            num(r, "alpha"),
-            num(r, "offline_frac"),
-            100.0 * num(r, "success"),
-            num(r, "return")
-        );
-    }
-    doc.md.push('\n');
-    let series = fracs
+    let bars: Vec<Bar> = groups
         .iter()
-        .map(|&f| Series {
-            name: format!("offline fraction {f}"),
-            points: rows
-                .iter()
-                .filter(|r| num(r, "offline_frac") == f)
-                .map(|r| (num(r, "alpha"), num(r, "success")))
-                .collect(),
-            dots: true,
+        .filter(|g| !g.success.is_empty())
+        .map(|g| {
+            let (m, h) = (g.stats.mean, g.stats.half_width);
+            let interval = if h.is_nan() { (m, m) } else { ((m - h).max(0.0), (m + h).min(1.0)) };
+            Bar { label: g.group.clone(), value: m, interval, reference: None }
         })
         .collect();
-    plot::panels_png(
-        &doc.path("sweep.png")?,
-        (1, 1),
-        &[Panel {
-            title: "final success per residual scale".into(),
-            x: "α".into(),
-            y: "success rate".into(),
-            series,
-        }],
-    )?;
-    doc.image("sweep.png", "sweep");
+    if !bars.is_empty() {
+        plot::bars_png(
+            &doc.path("sweep.png")?,
+            "success across seeds (mean, 95 % interval)",
+            "success rate",
+            &bars,
+            true,
+        )?;
+        doc.image("sweep.png", "sweep");
+    }
     Ok(())
 }

@@ -10,6 +10,7 @@ pub mod pipeline;
 pub mod render;
 pub mod report;
 pub mod rl;
+pub mod sweep;
 
 /// `base` with the fields of the JSON object in the file `path` replaced (unknown or invalid
 /// fields are errors naming the file; `what` names the config in the message).

@@ -217,9 +217,8 @@ pub struct SweepResidualArgs {
     /// Offline fractions to try, e.g. `0,0.5`.
     #[arg(long = "offline-fracs", value_delimiter = ',', default_value = "0.5")]
     pub offline_fracs: Vec<f64>,
-    /// Episodes of the final evaluation of each point.
-    #[arg(long, default_value_t = 100)]
-    pub final_episodes: usize,
+    #[command(flatten)]
+    pub launch: super::sweep::LaunchArgs,
     #[command(flatten)]
     pub rl: RlArgs,
 }
@@ -281,61 +280,67 @@ pub fn sac(a: &TrainSacArgs) -> Result<()> {
     run_one(None, &a.rl, a.rl.config(Algo::Sac)?, &a.rl.out).map(|_| ())
 }
 
-/// The run dir name of one grid point.
-fn point_name(alpha: f64, offline_frac: f64) -> String {
-    format!("alpha{alpha}_offline{offline_frac}")
-}
-
-/// `sweep residual`: one run dir per (α, offline fraction) under --out, run one after another
-/// (a second concurrent run would fight for the same cores), then a final evaluation of each and
-/// `summary.json` + a table.
+/// `sweep residual`: `sweep run` of `train residual` over α × offline fraction × seeds. The
+/// resolved config (preset, --config and flags) is stored as `DIR/rl_config.json`, which every
+/// point trains with.
 pub fn sweep(a: &SweepResidualArgs) -> Result<()> {
-    // Grid points and the summary may replace only what an earlier sweep wrote here; all are
-    // claimed before the first training starts.
-    let base_cfg = a.rl.config(Algo::ResidualTd3)?;
-    let points: Vec<String> =
-        a.alphas.iter().flat_map(|&al| a.offline_fracs.iter().map(move |&f| point_name(al, f))).collect();
-    // A sweep dir from before manifests: its grid points are RL runs.
-    let legacy = points.iter().any(|p| wiresort_rl::is_rl_run(&a.rl.out.join(p)));
-    let mut owned = wiresort_io::OwnedFiles::open(&a.rl.out, a.rl.force)?.adopting_legacy(legacy);
-    let summary = owned.claim("summary.json")?;
-    for p in &points {
-        owned.claim(p)?;
-    }
-    let mut rows = Vec::new();
-    for &alpha in &a.alphas {
-        for &frac in &a.offline_fracs {
-            let cfg = RlConfig { alpha, offline_frac: frac, ..base_cfg.clone() };
-            cfg.validate()?;
-            let dir = a.rl.out.join(point_name(alpha, frac));
-            println!("== α {alpha}, offline fraction {frac} → {}", dir.display());
-            let done = wiresort_rl::is_rl_run(&dir)
-                && wiresort_rl::policy::load_meta(&dir).map(|m| m.env_steps >= cfg.steps).unwrap_or(false);
-            if !done {
-                let resume = dir.join(wiresort_rl::train::STATE_JSON).exists();
-                run_one(Some(&a.base), &RlArgs { resume, ..a.rl.clone() }, cfg.clone(), &dir)?;
-            }
-            let env: wiresort_env::EnvConfig = stored_field(&dir, "env")?;
-            let e = wiresort_rl::train::evaluate_run(&dir, &env, a.final_episodes, 1000, 2)?;
-            rows.push(serde_json::json!({
-                "alpha": alpha, "offline_frac": frac, "run_dir": dir.display().to_string(),
-                "success": e.success, "return": e.episode_return, "length": e.episode_length, "episodes": e.episodes,
-            }));
-        }
-    }
-    wiresort_io::atomic_write(&summary, serde_json::to_string_pretty(&rows)?.as_bytes())?;
-    println!("| α | offline fraction | success | return |\n|---|---|---|---|");
-    for r in &rows {
-        println!(
-            "| {} | {} | {:.1} % | {:.1} |",
-            r["alpha"],
-            r["offline_frac"],
-            100.0 * r["success"].as_f64().unwrap_or(0.0),
-            r["return"].as_f64().unwrap_or(0.0)
+    if a.rl.seed.is_some() || a.rl.resume || a.rl.force {
+        anyhow::bail!(
+            "sweep residual: give seeds with --seeds; the sweep resumes its points itself (no --seed, --resume or --force)"
         );
     }
-    println!("summary: {}", summary.display());
-    Ok(())
+    let cfg = a.rl.config(Algo::ResidualTd3)?;
+    for &alpha in &a.alphas {
+        for &offline_frac in &a.offline_fracs {
+            RlConfig { alpha, offline_frac, ..cfg.clone() }.validate()?;
+        }
+    }
+    let dir = &a.rl.out;
+    let cfg_path = dir.join("rl_config.json");
+    let text = serde_json::to_string_pretty(&cfg)?;
+    if cfg_path.is_file() && std::fs::read_to_string(&cfg_path)? != text {
+        anyhow::bail!(
+            "{} holds another config than the one these flags give; give the same flags to continue the sweep, or choose another --out",
+            cfg_path.display()
+        );
+    }
+    let abs = |p: &Path| -> Result<String> {
+        Ok(if p.is_absolute() { p.to_path_buf() } else { std::env::current_dir()?.join(p) }
+            .display()
+            .to_string())
+    };
+    let command: Vec<String> = vec![
+        "train".into(),
+        "residual".into(),
+        "--base".into(),
+        abs(&a.base)?,
+        "--dataset".into(),
+        abs(&a.rl.dataset)?,
+        "--config".into(),
+        abs(&cfg_path)?,
+        "--device".into(),
+        format!("{:?}", a.rl.device).to_lowercase(),
+    ];
+    let join = |v: &[f64]| v.iter().map(f64::to_string).collect::<Vec<_>>().join(",");
+    let axes = vec![
+        wiresort_sweep::Axis::parse(&format!("alpha={}", join(&a.alphas)))?,
+        wiresort_sweep::Axis::parse(&format!("offline-frac={}", join(&a.offline_fracs)))?,
+    ];
+    let final_eval = a.launch.final_eval(&command);
+    let spec = wiresort_sweep::SweepSpec::new(
+        command,
+        axes,
+        a.launch.seeds.clone(),
+        final_eval,
+        std::env::current_dir()?,
+    )?;
+    super::sweep::launch(
+        &spec,
+        dir,
+        &a.launch,
+        a.rl.threads.unwrap_or(2),
+        &[("rl_config.json", text.as_bytes())],
+    )
 }
 
 #[cfg(test)]
