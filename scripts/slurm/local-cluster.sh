@@ -46,8 +46,9 @@ done
 
 HOST=$(hostname -s)
 CPUS=$(nproc)
-# Ports from the directory's name, so that two clusters on one machine do not collide.
-BASE=$(( 20000 + $(printf '%s' "$DIR" | cksum | cut -d' ' -f1) % 20000 ))
+# Ports from the directory's name, so that two clusters on one machine do not collide; below
+# Linux's ephemeral range (32768+), so no outgoing connection holds them.
+BASE=$(( 20000 + $(printf '%s' "$DIR" | cksum | cut -d' ' -f1) % 6000 * 2 ))
 mkdir -p "$DIR/munge" "$DIR/state" "$DIR/spool"
 chmod 700 "$DIR/munge"
 

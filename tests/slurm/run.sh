@@ -30,40 +30,46 @@ sinfo
 
 mkdir -p "$TMP/work" && cd "$TMP/work"
 "$W" --quiet collect --sticks 1 --episodes 4 --seed 0 --out tiny.h5 >/dev/null
-# Point 1 (epochs 2) ends in seconds; point 3 (epochs 1500) runs long enough to be cancelled.
+# Array task 0 (epochs 4000, a few seconds per 1000 epochs) runs long enough to be cancelled
+# after its first checkpoint; the epochs-2 points end in seconds.
 sweep() {
-  "$W" --quiet sweep run --out sweep --seeds 0,1 --grid epochs=2,1500 --final-episodes 2 --threads 1 \
+  "$W" --quiet sweep run --out sweep --seeds 0,1 --grid epochs=4000,2 --final-episodes 2 --threads 1 \
     --launcher slurm --cpus-per-task 1 --mem 200M --time 00:10:00 -- \
     train bc --dataset tiny.h5 --hidden 32,32 --batch-size 64
 }
 status_of() { "$W" sweep status sweep --json | python3 -c "import json,sys; print({r['point']: r['status'] for r in json.load(sys.stdin)}['$1'])"; }
+# Deadlines in wall-clock seconds, scaled by WIRESORT_SLURM_TIMEOUT_SCALE (default 1) for slow
+# or loaded machines.
+SCALE=${WIRESORT_SLURM_TIMEOUT_SCALE:-1}
 wait_for() {  # POINT STATUS SECONDS
-  for _ in $(seq $(( $3 * 2 ))); do [ "$(status_of "$1")" = "$2" ] && return 0; sleep 0.5; done
-  die "point $1 is '$(status_of "$1")' after $3 s, expected '$2'"
+  local end=$(( $(date +%s) + $3 * SCALE ))
+  while [ "$(date +%s)" -le "$end" ]; do [ "$(status_of "$1")" = "$2" ] && return 0; sleep 0.5; done
+  die "point $1 is '$(status_of "$1")' after $(( $3 * SCALE )) s, expected '$2'"
 }
 
 say "submitting 2 grid points x 2 seeds"
 out=$(sweep); echo "$out"
 echo "$out" | grep -q "submitted array job .* (4 tasks: 0-3)" || die "expected one array job of 4 tasks"
-victim=epochs1500_seed0
-wait_for $victim running 60
+victim=epochs4000_seed0
+wait_for $victim running 120
 # Let it write a checkpoint (one per epoch) before it is killed.
-for _ in $(seq 120); do [ -f sweep/$victim/train_state.safetensors ] && break; sleep 0.5; done
-[ -f sweep/$victim/train_state.safetensors ] || die "no checkpoint of $victim after 60 s"
+end=$(( $(date +%s) + 120 * SCALE ))
+until [ -f sweep/$victim/train_state.safetensors ] || [ "$(date +%s)" -gt "$end" ]; do sleep 0.2; done
+[ -f sweep/$victim/train_state.safetensors ] || die "no checkpoint of $victim after $(( 120 * SCALE )) s"
 task=$("$W" sweep status sweep --json | python3 -c "import json,sys; print({r['point']: r['slurm_task'] for r in json.load(sys.stdin)}['$victim'])")
 say "cancelling $victim (array task $task)"
-scancel "$task"
-wait_for $victim "failed (cancelled)" 60
-for p in epochs2_seed0 epochs2_seed1 epochs1500_seed1; do wait_for $p done 240; done
+scancel "$task" || die "scancel $task failed"
+wait_for $victim "failed (cancelled)" 120
+for p in epochs4000_seed1 epochs2_seed0 epochs2_seed1; do wait_for $p done 600; done
 "$W" sweep status sweep
 
 say "re-submitting: only the cancelled point goes out again"
 out=$(sweep); echo "$out"
 echo "$out" | grep -q "1 to run" || die "expected 1 point to run"
-echo "$out" | grep -q "(1 tasks: 2)" || die "expected only array index 2 to be submitted"
-wait_for $victim done 240
+echo "$out" | grep -q "(1 tasks: 0)" || die "expected only array index 0 to be submitted"
+wait_for $victim done 600
 grep -q '"attempts": 2' sweep/points/$victim.json || die "$victim did not record its second attempt"
-log=$(ls sweep/slurm/*_2.log | tail -n 1)
+log=$(ls -t sweep/slurm/*_0.log | head -n 1)
 grep -q "resum" "$log" || die "$victim did not resume from its checkpoint (log $log)"
 out=$(sweep); echo "$out"
 echo "$out" | grep -q "0 to run" || die "a finished sweep re-submitted points"
@@ -74,7 +80,7 @@ say "summary"
 python3 - <<'EOF' || die "summary.json is wrong"
 import json
 g = json.load(open("sweep/summary.json"))
-assert [x["group"] for x in g] == ["epochs=2", "epochs=1500"], g
+assert [x["group"] for x in g] == ["epochs=4000", "epochs=2"], g
 for x in g:
     assert x["seeds"] == [0, 1] and x["missing"] == 0 and x["episodes"] == [2, 2], x
     assert abs(x["stats"]["mean"] - sum(x["success"]) / 2) < 1e-12, x

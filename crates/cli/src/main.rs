@@ -100,7 +100,7 @@ enum SweepCommand {
     /// Run a `train …` or `eval …` command over seeds and a grid of its flags, one run dir per
     /// point, here or as a Slurm job array; again to continue (done points are skipped,
     /// interrupted ones resume).
-    Run(commands::sweep::SweepRunArgs),
+    Run(Box<commands::sweep::SweepRunArgs>),
     /// Residual TD3 over residual scales × offline fractions × seeds (`sweep run` of
     /// `train residual`).
     Residual(Box<commands::rl::SweepResidualArgs>),

@@ -36,6 +36,8 @@ pub struct Submission {
     pub job: String,
     /// The point indices it runs.
     pub indices: Vec<usize>,
+    /// Its `sbatch` arguments.
+    pub args: Vec<String>,
     /// Unix time of the submission.
     pub time: u64,
 }
@@ -64,34 +66,35 @@ pub fn array_ranges(indices: &[usize]) -> String {
 }
 
 /// The batch script: every array task runs `wiresort sweep task DIR --index $SLURM_ARRAY_TASK_ID`
-/// from the sweep's working directory.
-pub fn script(dir: &Path, cwd: &Path, exe: &Path, opts: &SlurmOptions) -> String {
+/// from the sweep's working directory. The job's options are `sbatch` arguments
+/// ([`sbatch_args`]), recorded in each [`Submission`].
+pub fn script(dir: &Path, cwd: &Path, exe: &Path) -> String {
     let q = |p: &Path| shell_quote(&p.display().to_string());
-    let mut s =
-        String::from("#!/bin/bash\n# Written by `wiresort sweep`: one array task per point of sweep.json.\n");
-    let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "sweep".into());
-    s += &format!("#SBATCH --job-name={}\n", shell_quote(&format!("wiresort-{name}")));
-    s += &format!("#SBATCH --output={}\n", q(&slurm_dir(dir).join("%A_%a.log")));
-    s += &format!("#SBATCH --cpus-per-task={}\n", opts.cpus_per_task);
-    if let Some(p) = &opts.partition {
-        s += &format!("#SBATCH --partition={}\n", shell_quote(p));
-    }
-    if let Some(t) = &opts.time {
-        s += &format!("#SBATCH --time={}\n", shell_quote(t));
-    }
-    if let Some(m) = &opts.mem {
-        s += &format!("#SBATCH --mem={}\n", shell_quote(m));
-    }
-    // Requeued after preemption: the task resumes from its run dir's checkpoint.
-    s += "#SBATCH --requeue\nset -euo pipefail\n";
-    s += &format!("cd {}\n", q(cwd));
-    s += &format!(
-        "exec {} sweep task {} --index \"$SLURM_ARRAY_TASK_ID\" --threads {}\n",
+    format!(
+        "#!/bin/bash\n# Written by `wiresort sweep`: one array task per point of sweep.json (options: slurm/submissions.jsonl).\nset -euo pipefail\ncd {}\nexec {} sweep task {} --index \"$SLURM_ARRAY_TASK_ID\"\n",
+        q(cwd),
         q(exe),
-        q(dir),
-        opts.cpus_per_task
-    );
-    s
+        q(dir)
+    )
+}
+
+/// The `sbatch` arguments of a submission of `indices`. `--requeue`: a task that Slurm requeues
+/// (preemption with `PreemptMode=REQUEUE`, node failure) runs again and resumes its point.
+pub fn sbatch_args(dir: &Path, indices: &[usize], opts: &SlurmOptions) -> Vec<String> {
+    let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "sweep".into());
+    let mut a = vec![
+        "--parsable".to_string(),
+        format!("--array={}", array_ranges(indices)),
+        format!("--job-name=wiresort-{name}"),
+        format!("--output={}", slurm_dir(dir).join("%A_%a.log").display()),
+        format!("--cpus-per-task={}", opts.cpus_per_task),
+        "--requeue".into(),
+    ];
+    a.extend(opts.partition.iter().map(|p| format!("--partition={p}")));
+    a.extend(opts.time.iter().map(|t| format!("--time={t}")));
+    a.extend(opts.mem.iter().map(|m| format!("--mem={m}")));
+    a.extend(opts.extra.iter().cloned());
+    a
 }
 
 fn shell_quote(s: &str) -> String {
@@ -129,12 +132,9 @@ pub fn submit(
     let sdir = slurm_dir(dir);
     std::fs::create_dir_all(&sdir).map_err(file_err(&sdir))?;
     let path = sdir.join("sweep.sbatch");
-    wiresort_io::atomic_write(&path, script(dir, cwd, exe, opts).as_bytes())?;
-    let out = run(Command::new("sbatch")
-        .arg("--parsable")
-        .arg(format!("--array={}", array_ranges(indices)))
-        .args(&opts.extra)
-        .arg(&path))?;
+    wiresort_io::atomic_write(&path, script(dir, cwd, exe).as_bytes())?;
+    let args = sbatch_args(dir, indices, opts);
+    let out = run(Command::new("sbatch").args(&args).arg(&path))?;
     // `--parsable` prints `jobid` or `jobid;cluster`.
     let job = out.trim().split(';').next().unwrap_or("").to_string();
     if job.is_empty() || !job.chars().all(|c| c.is_ascii_digit()) {
@@ -145,7 +145,7 @@ pub fn submit(
     }
     let time =
         std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
-    let sub = Submission { job, indices: indices.to_vec(), time };
+    let sub = Submission { job, indices: indices.to_vec(), args, time };
     let log = sdir.join("submissions.jsonl");
     let mut f = std::fs::OpenOptions::new().create(true).append(true).open(&log).map_err(file_err(&log))?;
     writeln!(f, "{}", serde_json::to_string(&sub).expect("serialises")).map_err(file_err(&log))?;
@@ -288,20 +288,20 @@ mod tests {
             time: Some("01:00:00".into()),
             cpus_per_task: 2,
             mem: Some("4G".into()),
-            extra: vec![],
+            extra: vec!["--qos=long".into()],
         };
-        let s = script(Path::new("/s/my sweep"), Path::new("/w"), Path::new("/b/wiresort"), &opts);
-        for want in [
-            "#SBATCH --partition=cpu",
-            "#SBATCH --time=01:00:00",
-            "#SBATCH --cpus-per-task=2",
-            "#SBATCH --mem=4G",
-            "#SBATCH --output='/s/my sweep/slurm/%A_%a.log'",
-            "cd /w\n",
-            "exec /b/wiresort sweep task '/s/my sweep' --index \"$SLURM_ARRAY_TASK_ID\" --threads 2",
-        ] {
+        let s = script(Path::new("/s/my sweep"), Path::new("/w"), Path::new("/b/wiresort"));
+        for want in
+            ["cd /w\n", "exec /b/wiresort sweep task '/s/my sweep' --index \"$SLURM_ARRAY_TASK_ID\"\n"]
+        {
             assert!(s.contains(want), "{want} not in\n{s}");
         }
+        let a = sbatch_args(Path::new("/s/my sweep"), &[0, 1, 4], &opts).join(" ");
+        assert_eq!(
+            a,
+            "--parsable --array=0-1,4 --job-name=wiresort-my sweep --output=/s/my sweep/slurm/%A_%a.log \
+             --cpus-per-task=2 --requeue --partition=cpu --time=01:00:00 --mem=4G --qos=long"
+        );
         assert!(is_active("PENDING") && !is_active("CANCELLED") && !is_active("COMPLETED"));
     }
 }

@@ -12,8 +12,8 @@ use crate::error::file_err;
 pub const SPEC_JSON: &str = "sweep.json";
 /// Version of [`SweepSpec`]'s layout.
 pub const SPEC_VERSION: u32 = 1;
-/// Flags a sweep sets on every point itself; the command may not give them.
-const RESERVED: [&str; 4] = ["out", "seed", "resume", "force"];
+/// Flags a sweep sets on every point itself; the command may not give them (nor a grid axis).
+const RESERVED: [&str; 6] = ["out", "seed", "resume", "force", "threads", "workers"];
 
 /// One axis of the grid: a flag of the command and the values it takes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -50,9 +50,14 @@ impl Axis {
         }
         if RESERVED.contains(&self.flag.as_str()) {
             return Err(SweepError::Spec(format!(
-                "--{} is set by the sweep on every point; use --seeds for seeds",
+                "--{} is set by the sweep on every point (seeds: --seeds; threads: the sweep's --threads)",
                 self.flag
             )));
+        }
+        if let Some(v) =
+            self.values.iter().enumerate().find_map(|(i, v)| self.values[..i].contains(v).then_some(v))
+        {
+            return Err(SweepError::Spec(format!("grid axis `{}`: value {v} is repeated", self.flag)));
         }
         if self.values.is_empty() || self.values.iter().any(|v| !ok_name(&v.replace(['.', '+'], "_"))) {
             return Err(SweepError::Spec(format!(
@@ -117,6 +122,9 @@ pub struct SweepSpec {
     pub axes: Vec<Axis>,
     /// Seeds: an axis of their own, innermost.
     pub seeds: Vec<u64>,
+    /// Threads of every point (`--threads` of a training, `--workers` of an evaluation); fixed
+    /// for the sweep, since a resumed training must run as it started.
+    pub threads: usize,
     /// Final evaluation of training points (`None` for an `eval` sweep).
     pub final_eval: Option<FinalEval>,
     /// Every grid point × seed.
@@ -130,9 +138,13 @@ impl SweepSpec {
         command: Vec<String>,
         axes: Vec<Axis>,
         seeds: Vec<u64>,
+        threads: usize,
         final_eval: Option<FinalEval>,
         cwd: PathBuf,
     ) -> Result<Self, SweepError> {
+        if threads == 0 {
+            return Err(SweepError::Spec("--threads: at least 1".into()));
+        }
         let kind = match command.first().map(String::as_str) {
             Some("train") => CommandKind::Train,
             Some("eval") => CommandKind::Eval,
@@ -168,7 +180,8 @@ impl SweepSpec {
             let flag = flag.split('=').next().unwrap_or(flag);
             if RESERVED.contains(&flag) {
                 return Err(SweepError::Spec(format!(
-                    "the command gives --{flag}; the sweep sets it on every point (leave it out)"
+                    "the command gives --{flag}; the sweep sets it on every point (leave it out{})",
+                    if flag == "threads" || flag == "workers" { "; give the sweep's --threads" } else { "" }
                 )));
             }
             if axes.iter().any(|a| a.flag == flag) {
@@ -199,7 +212,7 @@ impl SweepSpec {
                 points.push(Point { index: points.len(), name, seed, values: values.clone() });
             }
         }
-        Ok(Self { version: SPEC_VERSION, command, kind, cwd, axes, seeds, final_eval, points })
+        Ok(Self { version: SPEC_VERSION, command, kind, cwd, axes, seeds, threads, final_eval, points })
     }
 
     /// Reads `dir/sweep.json`.
@@ -211,6 +224,22 @@ impl SweepSpec {
             return Err(SweepError::File {
                 path,
                 message: format!("field `version`: {} (this wiresort reads {SPEC_VERSION})", spec.version),
+            });
+        }
+        // The points must be what the command, axes and seeds expand to (a hand-edited file).
+        let rebuilt = SweepSpec::new(
+            spec.command.clone(),
+            spec.axes.clone(),
+            spec.seeds.clone(),
+            spec.threads,
+            spec.final_eval.clone(),
+            spec.cwd.clone(),
+        )
+        .map_err(|e| SweepError::File { path: path.clone(), message: e.to_string() })?;
+        if rebuilt != spec {
+            return Err(SweepError::File {
+                path,
+                message: "field `points` (or `kind`): not what the command, axes and seeds expand to; the file was edited".into(),
             });
         }
         Ok(spec)
@@ -253,7 +282,7 @@ impl SweepSpec {
     }
 
     /// Arguments of a training point's final evaluation (`None` for an `eval` sweep).
-    pub fn final_eval_args(&self, dir: &Path, p: &Point, workers: usize) -> Option<Vec<String>> {
+    pub fn final_eval_args(&self, dir: &Path, p: &Point) -> Option<Vec<String>> {
         let e = self.final_eval.as_ref()?;
         Some(
             [
@@ -265,7 +294,7 @@ impl SweepSpec {
                 "--seed",
                 &(e.seed + p.seed).to_string(),
                 "--workers",
-                &workers.to_string(),
+                &self.threads.to_string(),
                 "--out",
                 &eval_report(dir, p).display().to_string(),
                 "--force",
@@ -307,7 +336,8 @@ mod tests {
     fn grid_times_seeds_expands_in_order_with_names() {
         let axes = vec![Axis::parse("alpha=0.1,0.2").unwrap(), Axis::parse("--offline-frac=0.5").unwrap()];
         let eval = Some(FinalEval { episodes: 10, seed: 1000 });
-        let s = SweepSpec::new(cmd("train residual --base b"), axes, vec![0, 1], eval, "/w".into()).unwrap();
+        let s =
+            SweepSpec::new(cmd("train residual --base b"), axes, vec![0, 1], 1, eval, "/w".into()).unwrap();
         let names: Vec<&str> = s.points.iter().map(|p| p.name.as_str()).collect();
         assert_eq!(
             names,
@@ -324,7 +354,7 @@ mod tests {
             args.join(" "),
             "train residual --base b --alpha 0.2 --offline-frac 0.5 --seed 1 --out /s/alpha0.2_offline-frac0.5_seed1"
         );
-        let ev = s.final_eval_args(Path::new("/s"), &s.points[3], 1).unwrap().join(" ");
+        let ev = s.final_eval_args(Path::new("/s"), &s.points[3]).unwrap().join(" ");
         assert!(ev.contains("--seed 1001") && ev.contains("--episodes 10"), "{ev}");
         assert_eq!(s.group_label(&s.points[3]), "alpha=0.2, offline-frac=0.5");
     }
@@ -333,7 +363,7 @@ mod tests {
     fn bad_sweeps_are_refused_with_the_reason() {
         let eval = || Some(FinalEval { episodes: 10, seed: 1000 });
         let e = |c: &str, axes: Vec<Axis>, seeds: Vec<u64>| {
-            SweepSpec::new(cmd(c), axes, seeds, eval(), "/".into()).unwrap_err().to_string()
+            SweepSpec::new(cmd(c), axes, seeds, 2, eval(), "/".into()).unwrap_err().to_string()
         };
         assert!(e("train bc --seed 3", vec![], vec![0]).contains("--seed"));
         assert!(e("train bc --out=x", vec![], vec![0]).contains("--out"));
@@ -344,6 +374,9 @@ mod tests {
         assert!(e("train bc --lr 3", vec![lr.clone()], vec![0]).contains("also a grid axis"));
         assert!(e("train bc", vec![lr.clone(), lr], vec![0]).contains("twice"));
         assert!(Axis::parse("seed=1,2").unwrap_err().to_string().contains("--seeds"));
+        assert!(Axis::parse("threads=1,2").unwrap_err().to_string().contains("--threads"));
+        assert!(e("train bc --threads 4", vec![], vec![0]).contains("the sweep's --threads"));
+        assert!(Axis::parse("epochs=20,20").unwrap_err().to_string().contains("repeated"));
         assert!(Axis::parse("alpha").unwrap_err().to_string().contains("FLAG=V1"));
         assert!(Axis::parse("alpha=0.1,,0.2").unwrap_err().to_string().contains("non-empty"));
         assert!(Axis::parse("alpha=a/b").is_err());
@@ -352,9 +385,14 @@ mod tests {
     #[test]
     fn spec_round_trips_and_unknown_fields_are_errors() {
         let dir = std::env::temp_dir().join(format!("wiresort-sweep-spec-{}", std::process::id()));
-        let s = SweepSpec::new(cmd("eval --checkpoint c"), vec![], vec![7, 8], None, "/".into()).unwrap();
+        let s = SweepSpec::new(cmd("eval --checkpoint c"), vec![], vec![7, 8], 2, None, "/".into()).unwrap();
         s.save(&dir).unwrap();
         assert_eq!(SweepSpec::load(&dir).unwrap(), s);
+        let mut edited = s.clone();
+        edited.points[1].name = "other".into();
+        edited.save(&dir).unwrap();
+        let e = SweepSpec::load(&dir).unwrap_err().to_string();
+        assert!(e.contains("sweep.json") && e.contains("points"), "{e}");
         let text = std::fs::read_to_string(dir.join(SPEC_JSON)).unwrap().replacen('{', "{\"extra\": 1,", 1);
         std::fs::write(dir.join(SPEC_JSON), text).unwrap();
         let e = SweepSpec::load(&dir).unwrap_err().to_string();

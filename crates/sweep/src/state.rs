@@ -38,8 +38,31 @@ pub struct PointState {
     pub error: Option<String>,
     /// How many times the point was started (a resumed point counts again).
     pub attempts: u32,
+    /// Its training finished (kept across retries of the final evaluation, so a finished
+    /// training is never run again).
+    pub trained: bool,
     /// Process id of the runner on `host`.
     pub pid: u32,
+}
+
+/// Takes the point's lock (`points/<point>.lock`, an advisory file lock held while the point
+/// runs, released when the returned file is dropped or the process dies): `None` when another
+/// process holds it, so one point never runs twice at once.
+pub fn lock_point(dir: &Path, p: &Point) -> Result<Option<std::fs::File>, SweepError> {
+    let path = dir.join("points").join(format!("{}.lock", p.name));
+    let parent = path.parent().expect("points/ is a parent");
+    std::fs::create_dir_all(parent).map_err(file_err(parent))?;
+    let f = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(file_err(&path))?;
+    match f.try_lock() {
+        Ok(()) => Ok(Some(f)),
+        Err(std::fs::TryLockError::WouldBlock) => Ok(None),
+        Err(std::fs::TryLockError::Error(e)) => Err(file_err(&path)(e)),
+    }
 }
 
 /// The evaluation summary of a finished point (from its `wiresort eval --out` report).
@@ -63,8 +86,8 @@ pub fn state_path(dir: &Path, p: &Point) -> PathBuf {
 }
 
 impl PointState {
-    /// A new record of `status` by this host.
-    pub fn now(status: PointStatus, attempts: u32) -> Self {
+    /// A new record of `status` by this process.
+    pub fn now(status: PointStatus, attempts: u32, trained: bool) -> Self {
         let updated = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .map(|d| d.as_secs())
@@ -76,7 +99,7 @@ impl PointState {
             (Ok(j), Ok(t)) => Some(format!("{j}_{t}")),
             _ => std::env::var("SLURM_JOB_ID").ok(),
         };
-        Self { status, host, slurm_job, updated, error: None, attempts, pid: std::process::id() }
+        Self { status, host, slurm_job, updated, error: None, attempts, trained, pid: std::process::id() }
     }
 
     /// Whether the process that wrote this record still runs (checked on its host only: `None`

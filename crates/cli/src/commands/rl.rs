@@ -284,11 +284,15 @@ pub fn sac(a: &TrainSacArgs) -> Result<()> {
 /// resolved config (preset, --config and flags) is stored as `DIR/rl_config.json`, which every
 /// point trains with.
 pub fn sweep(a: &SweepResidualArgs) -> Result<()> {
-    if a.rl.seed.is_some() || a.rl.resume || a.rl.force {
-        anyhow::bail!(
-            "sweep residual: give seeds with --seeds; the sweep resumes its points itself (no --seed, --resume or --force)"
-        );
+    if a.rl.resume || a.rl.force {
+        anyhow::bail!("sweep residual: the sweep resumes its points itself (no --resume or --force)");
     }
+    // `--seed S` (the flag of the trainers, and of sweeps before --seeds) is the one seed S.
+    let seeds = match a.rl.seed {
+        None => a.launch.seeds.clone(),
+        Some(s) if a.launch.seeds == [0] => vec![s],
+        Some(_) => anyhow::bail!("sweep residual: give either --seed or --seeds"),
+    };
     let cfg = a.rl.config(Algo::ResidualTd3)?;
     for &alpha in &a.alphas {
         for &offline_frac in &a.offline_fracs {
@@ -319,7 +323,10 @@ pub fn sweep(a: &SweepResidualArgs) -> Result<()> {
         "--config".into(),
         abs(&cfg_path)?,
         "--device".into(),
-        format!("{:?}", a.rl.device).to_lowercase(),
+        clap::ValueEnum::to_possible_value(&a.rl.device)
+            .expect("every device has a name")
+            .get_name()
+            .to_string(),
     ];
     let join = |v: &[f64]| v.iter().map(f64::to_string).collect::<Vec<_>>().join(",");
     let axes = vec![
@@ -327,20 +334,10 @@ pub fn sweep(a: &SweepResidualArgs) -> Result<()> {
         wiresort_sweep::Axis::parse(&format!("offline-frac={}", join(&a.offline_fracs)))?,
     ];
     let final_eval = a.launch.final_eval(&command);
-    let spec = wiresort_sweep::SweepSpec::new(
-        command,
-        axes,
-        a.launch.seeds.clone(),
-        final_eval,
-        std::env::current_dir()?,
-    )?;
-    super::sweep::launch(
-        &spec,
-        dir,
-        &a.launch,
-        a.rl.threads.unwrap_or(2),
-        &[("rl_config.json", text.as_bytes())],
-    )
+    let threads = a.rl.threads.unwrap_or(2);
+    let spec =
+        wiresort_sweep::SweepSpec::new(command, axes, seeds, threads, final_eval, std::env::current_dir()?)?;
+    super::sweep::launch(&spec, dir, &a.launch, &[("rl_config.json", text.as_bytes())])
 }
 
 #[cfg(test)]

@@ -129,17 +129,15 @@ pub struct SweepTaskArgs {
     /// Index of the point (`$SLURM_ARRAY_TASK_ID`).
     #[arg(long)]
     pub index: usize,
-    /// Threads of the point.
-    #[arg(long, default_value_t = 2)]
-    pub threads: usize,
 }
 
 /// `sweep run`.
 pub fn run(a: &SweepRunArgs) -> Result<()> {
     let axes = a.grid.iter().map(|g| Axis::parse(g)).collect::<Result<Vec<_>, _>>()?;
     let final_eval = a.launch.final_eval(&a.command);
-    let spec = SweepSpec::new(a.command.clone(), axes, a.launch.seeds.clone(), final_eval, cwd()?)?;
-    launch(&spec, &a.out, &a.launch, a.threads, &[])
+    let spec =
+        SweepSpec::new(a.command.clone(), axes, a.launch.seeds.clone(), a.threads, final_eval, cwd()?)?;
+    launch(&spec, &a.out, &a.launch, &[])
 }
 
 fn cwd() -> Result<PathBuf> {
@@ -147,16 +145,10 @@ fn cwd() -> Result<PathBuf> {
 }
 
 /// Writes (or checks against) the sweep's spec in `dir`, writes `files` (name, bytes) the points
-/// read, and runs or submits every point that is not done. A point runs with `threads` threads
-/// (on Slurm: --cpus-per-task, default `threads`).
-pub fn launch(
-    spec: &SweepSpec,
-    dir: &Path,
-    launch: &LaunchArgs,
-    threads: usize,
-    files: &[(&str, &[u8])],
-) -> Result<()> {
-    let slurm_opts = launch.slurm(threads)?;
+/// read, and runs or submits every point that is not done. Every point runs with the spec's
+/// threads (on Slurm: --cpus-per-task, default those threads).
+pub fn launch(spec: &SweepSpec, dir: &Path, launch: &LaunchArgs, files: &[(&str, &[u8])]) -> Result<()> {
+    let slurm_opts = launch.slurm(spec.threads)?;
     let dir = absolute(dir)?;
     claim_dir(spec, &dir)?;
     for (name, bytes) in files {
@@ -176,7 +168,7 @@ pub fn launch(
             let mut failed = Vec::new();
             for p in todo {
                 println!("== point {} ({}/{})", p.name, p.index + 1, spec.points.len());
-                if let Err(e) = run_point(spec, &dir, p, threads) {
+                if let Err(e) = run_point(spec, &dir, p) {
                     eprintln!("point {} failed: {e:#}", p.name);
                     failed.push(p.name.clone());
                 }
@@ -272,29 +264,34 @@ pub fn task(a: &SweepTaskArgs) -> Result<()> {
     let p = spec.point(a.index)?.clone();
     std::env::set_current_dir(&spec.cwd)
         .with_context(|| format!("entering the sweep's working directory {}", spec.cwd.display()))?;
-    run_point(&spec, &dir, &p, a.threads)
+    run_point(&spec, &dir, &p)
 }
 
 /// Runs a point's command and, for a training, its final evaluation, recording its state. A
-/// point whose run dir holds a training state resumes from it; one that only left other files
-/// starts over (`--force`); a done point is left alone.
-fn run_point(spec: &SweepSpec, dir: &Path, p: &Point, threads: usize) -> Result<()> {
-    let prev = PointState::load(dir, p)?;
+/// point whose run dir holds its trainer's resumable state resumes from it; one that only left
+/// other files starts over (`--force`); a finished training is not run again; a done point, or
+/// one that another process is running (its lock is held), is left alone.
+fn run_point(spec: &SweepSpec, dir: &Path, p: &Point) -> Result<()> {
+    let Some(_lock) = wiresort_sweep::state::lock_point(dir, p)? else {
+        println!("point {} is being run by another process (its lock is held); left alone", p.name);
+        return Ok(());
+    };
     if is_done(dir, p) {
         println!("point {} is done", p.name);
         return Ok(());
     }
+    let prev = PointState::load(dir, p)?;
     let attempts = prev.as_ref().map_or(0, |s| s.attempts) + 1;
-    let trained = prev.as_ref().is_some_and(|s| s.status == PointStatus::Trained);
-    PointState::now(PointStatus::Running, attempts).save(dir, p)?;
+    let mut trained = prev.as_ref().is_some_and(|s| s.trained || s.status == PointStatus::Trained);
+    PointState::now(PointStatus::Running, attempts, trained).save(dir, p)?;
+    let threads = spec.threads.to_string();
     let result = (|| -> Result<()> {
         let mut args = spec.point_args(dir, p);
-        let has = |flag: &str| spec.command.iter().any(|a| a == flag || a.starts_with(&format!("{flag}=")));
         match spec.kind {
             CommandKind::Train => {
                 if !trained {
                     let run = run_dir(dir, p);
-                    if has_train_state(&run) {
+                    if run.join(resume_marker(&spec.command)?).is_file() {
                         println!(
                             "point {}: resuming {} from its checkpoint (attempt {attempts})",
                             p.name,
@@ -304,30 +301,25 @@ fn run_point(spec: &SweepSpec, dir: &Path, p: &Point, threads: usize) -> Result<
                     } else if run.is_dir() && std::fs::read_dir(&run)?.next().is_some() {
                         args.push("--force".into());
                     }
-                    if !has("--threads") {
-                        args.extend(["--threads".into(), threads.to_string()]);
-                    }
+                    args.extend(["--threads".into(), threads.clone()]);
                     crate::dispatch(&args)?;
-                    PointState::now(PointStatus::Trained, attempts).save(dir, p)?;
+                    trained = true;
+                    PointState::now(PointStatus::Trained, attempts, trained).save(dir, p)?;
                 }
-                let eval =
-                    spec.final_eval_args(dir, p, threads).expect("a training sweep has its final evaluation");
+                let eval = spec.final_eval_args(dir, p).expect("a training sweep has its final evaluation");
                 crate::dispatch(&eval)?;
             }
             CommandKind::Eval => {
-                args.push("--force".into());
-                if !has("--workers") {
-                    args.extend(["--workers".into(), threads.to_string()]);
-                }
+                args.extend(["--force".into(), "--workers".into(), threads.clone()]);
                 crate::dispatch(&args)?;
             }
         }
         Ok(())
     })();
     match result {
-        Ok(()) => PointState::now(PointStatus::Done, attempts).save(dir, p)?,
+        Ok(()) => PointState::now(PointStatus::Done, attempts, trained).save(dir, p)?,
         Err(e) => {
-            let mut s = PointState::now(PointStatus::Failed, attempts);
+            let mut s = PointState::now(PointStatus::Failed, attempts, trained);
             s.error = Some(format!("{e:#}"));
             s.save(dir, p)?;
             return Err(e).with_context(|| format!("point {}", p.name));
@@ -336,9 +328,13 @@ fn run_point(spec: &SweepSpec, dir: &Path, p: &Point, threads: usize) -> Result<
     Ok(())
 }
 
-fn has_train_state(run: &Path) -> bool {
-    std::fs::read_dir(run).is_ok_and(|entries| {
-        entries.filter_map(|e| e.ok()).any(|e| e.file_name().to_string_lossy().starts_with("train_state"))
+/// The file whose presence in a run dir means the trainer can `--resume` it (written last, after
+/// every other part of the state).
+fn resume_marker(command: &[String]) -> Result<&'static str> {
+    Ok(match command.get(1).map(String::as_str) {
+        Some("bc" | "dpfm") => wiresort_policy::fit::TRAIN_STATE,
+        Some("residual" | "sac") => wiresort_rl::train::STATE_JSON,
+        other => bail!("sweep: no resumable trainer `train {}`", other.unwrap_or("")),
     })
 }
 
@@ -376,8 +372,9 @@ fn views(spec: &SweepSpec, dir: &Path) -> Result<Vec<PointView>> {
             (Some(_), Some(q)) => format!("failed ({})", q.to_lowercase()),
             (Some(s), None) if task.is_none() && local_alive(s) => "running".into(),
             (Some(_), None) => "failed (interrupted)".into(),
+            (None, Some(q)) => format!("failed ({}, before it started)", q.to_lowercase()),
             (None, None) if task.is_some() => "failed (never started)".into(),
-            (None, _) => "not started".into(),
+            (None, None) => "not started".into(),
         };
         out.push(PointView {
             point: p.name.clone(),
