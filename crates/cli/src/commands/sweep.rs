@@ -356,7 +356,12 @@ fn views(spec: &SweepSpec, dir: &Path) -> Result<Vec<PointView>> {
     let states = if subs.is_empty() {
         Default::default()
     } else {
-        slurm::task_states(&subs.iter().map(|s| s.job.clone()).collect::<Vec<_>>())?
+        // Status still reads the state files when Slurm cannot be asked (a resubmission, which
+        // must know what runs, refuses instead).
+        slurm::task_states(&subs.iter().map(|s| s.job.clone()).collect::<Vec<_>>()).unwrap_or_else(|e| {
+            eprintln!("warning: {e}; the states below come from the state files alone");
+            Default::default()
+        })
     };
     let mut out = Vec::new();
     for p in &spec.points {
