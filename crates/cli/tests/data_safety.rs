@@ -95,14 +95,16 @@ fn start_long_collect(out: &Path, nohup: bool) -> (std::process::Child, PathBuf)
         "--out",
         s(out),
     ]);
-    if nohup {
-        // SAFETY: only sets a signal disposition in the child before exec.
-        unsafe {
-            cmd.pre_exec(|| {
-                libc::signal(libc::SIGHUP, libc::SIG_IGN);
-                Ok(())
-            });
-        }
+    // The child's dispositions must not depend on what the test inherited: a test run started
+    // in the background of a non-interactive shell ignores SIGINT, which the child would keep.
+    // SAFETY: only sets signal dispositions in the child before exec.
+    unsafe {
+        cmd.pre_exec(move || {
+            libc::signal(libc::SIGINT, libc::SIG_DFL);
+            libc::signal(libc::SIGTERM, libc::SIG_DFL);
+            libc::signal(libc::SIGHUP, if nohup { libc::SIG_IGN } else { libc::SIG_DFL });
+            Ok(())
+        });
     }
     let child = cmd.spawn().unwrap();
     let name = out.file_name().unwrap().to_string_lossy();
