@@ -244,14 +244,6 @@ pub fn task_states(jobs: &[String]) -> Result<BTreeMap<String, String>, SweepErr
     Ok(states)
 }
 
-/// Cancels array tasks (`scancel <job>_<index> …`).
-pub fn cancel(tasks: &[String]) -> Result<(), SweepError> {
-    if tasks.is_empty() {
-        return Ok(());
-    }
-    run(Command::new("scancel").args(tasks)).map(|_| ())
-}
-
 /// Whether a Slurm state means the task will still run or is running.
 pub fn is_active(state: &str) -> bool {
     matches!(
