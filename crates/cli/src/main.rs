@@ -79,6 +79,9 @@ enum DatasetCommand {
     Replay(commands::dataset::ReplayArgs),
     /// How often action chunks (horizon H, re-planning every E steps) cross a phase boundary.
     Chunks(commands::dataset::ChunksArgs),
+    /// Per-step agreement of the phase tracker and of learned phase detectors with the
+    /// dataset's expert (phase, active object) labels.
+    PhaseAccuracy(commands::phase::PhaseAccuracyArgs),
 }
 
 #[derive(Subcommand, Debug)]
@@ -93,6 +96,9 @@ enum TrainCommand {
     Residual(commands::rl::TrainResidualArgs),
     /// SAC learning the whole action, replay seeded with the same demonstrations.
     Sac(commands::rl::TrainSacArgs),
+    /// A learned phase detector (GRU or causal TCN over the observation history) from the
+    /// dataset's expert labels; a drop-in for the phase tracker (`--phase-model`).
+    Phase(commands::phase::TrainPhaseArgs),
 }
 
 #[derive(Subcommand, Debug)]
@@ -188,13 +194,13 @@ impl TaskArgs {
             );
         }
         if let Some(n) = self.sticks {
-            let default_horizon = EnvConfig::cable_horizon(cfg.sticks);
+            let default_horizon = EnvConfig::default_horizon(cfg.task, cfg.sticks);
             cfg.sticks = n;
             cfg.init_regions = None;
             cfg.goal_regions = None;
-            // The wire task's horizon scales with N unless a config file set its own.
-            if cfg.task == wiresort_env::TaskKind::Cables && cfg.horizon == default_horizon {
-                cfg.horizon = EnvConfig::cable_horizon(n);
+            // The horizon scales with N unless a config file set its own.
+            if cfg.horizon == default_horizon {
+                cfg.horizon = EnvConfig::default_horizon(cfg.task, n);
             }
         }
         cfg.validate()?;
@@ -225,10 +231,12 @@ fn run(cli: Cli) -> Result<()> {
         Command::Dataset(DatasetCommand::Info(a)) => commands::dataset::info(&a),
         Command::Dataset(DatasetCommand::Replay(a)) => commands::dataset::run_replay(&a),
         Command::Dataset(DatasetCommand::Chunks(a)) => commands::dataset::chunks(&a),
+        Command::Dataset(DatasetCommand::PhaseAccuracy(a)) => commands::phase::accuracy(&a),
         Command::Train(TrainCommand::Bc(a)) => commands::learn::bc(&a),
         Command::Train(TrainCommand::Dpfm(a)) => commands::learn::dpfm(&a),
         Command::Train(TrainCommand::Residual(a)) => commands::rl::residual(&a),
         Command::Train(TrainCommand::Sac(a)) => commands::rl::sac(&a),
+        Command::Train(TrainCommand::Phase(a)) => commands::phase::train(&a),
         Command::Sweep(SweepCommand::Run(a)) => commands::sweep::run(&a),
         Command::Sweep(SweepCommand::Residual(a)) => commands::rl::sweep(&a),
         Command::Sweep(SweepCommand::Status(a)) => commands::sweep::status(&a),

@@ -135,6 +135,9 @@ fn help_explains_every_subcommand() {
         (&["train", "dpfm", "--help"][..], "h8_e4_i20"),
         (&["train", "bc", "--help"][..], "--resume"),
         (&["dataset", "--help"][..], "chunks"),
+        (&["dataset", "--help"][..], "phase-accuracy"),
+        (&["train", "phase", "--help"][..], "--arch"),
+        (&["eval", "--help"][..], "--phase-audit"),
         (&["bench", "--help"][..], "train"),
         (&["train", "residual", "--help"][..], "--offline-frac"),
         (&["train", "sac", "--help"][..], "--preset"),
@@ -314,6 +317,80 @@ fn wire_demos_train_a_policy_that_evaluates_on_the_wire_task() {
     assert_eq!(v["episodes"], 1, "{v}");
     let o = wiresort(&["eval", "--checkpoint", r, "--episodes", "1", "--task", "sticks"]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("trained on the cables task"));
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn a_trained_phase_detector_is_scored_and_feeds_an_obs_phase_policy() {
+    let dir = temp_dir("phase");
+    let data = dir.join("d.h5");
+    let (d, det, bc, bco) = (data.to_str().unwrap(), dir.join("det"), dir.join("bc"), dir.join("bc_obs"));
+    let o = wiresort(&["collect", "--sticks", "1", "--episodes", "2", "--seed", "3", "--out", d]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (det, bc, bco) = (det.to_str().unwrap(), bc.to_str().unwrap(), bco.to_str().unwrap());
+    let o = wiresort(&[
+        "train",
+        "phase",
+        "--dataset",
+        d,
+        "--out",
+        det,
+        "--epochs",
+        "2",
+        "--hidden",
+        "16",
+        "--threads",
+        "1",
+    ]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success() && text.contains("validation accuracy"),
+        "{text}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v = stdout_json(&wiresort(&["dataset", "phase-accuracy", d, "--phase-model", det, "--json"]));
+    assert_eq!(v[0]["source"], "tracker");
+    assert!(v[0]["accuracy"].as_f64().unwrap() > 0.99, "the tracker reproduces the expert's labels: {v}");
+    assert!(v[1]["accuracy"].as_f64().unwrap() > 0.0, "{v}");
+    for (run, cond) in [(bc, "obs+phase"), (bco, "obs")] {
+        let o = wiresort(&[
+            "train",
+            "bc",
+            "--dataset",
+            d,
+            "--out",
+            run,
+            "--epochs",
+            "1",
+            "--threads",
+            "1",
+            "--condition",
+            cond,
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let eval = ["eval", "--checkpoint", bc, "--episodes", "1", "--json", "--phase-audit"];
+    let v = stdout_json(&wiresort(&[&eval[..], &["--phase-model", det]].concat()));
+    assert!(v["phase_audit"]["learned"]["steps"].as_u64().unwrap() > 0, "{v}");
+    assert_eq!(v["phase_audit"]["learned"]["steps"], v["phase_audit"]["tracker"]["steps"]);
+    let plain = stdout_json(&wiresort(&eval));
+    assert!(
+        plain["phase_audit"]["learned"].is_null()
+            && plain["phase_audit"]["tracker"]["steps"].as_u64().unwrap() > 0
+    );
+    for (args, says) in [
+        (
+            vec!["eval", "--checkpoint", bco, "--episodes", "1", "--phase-model", det],
+            "takes no phase context",
+        ),
+        (vec!["eval", "--checkpoint", bc, "--episodes", "1", "--phase-model", bc], "no detector.json"),
+        (vec!["eval", "--checkpoint", det, "--episodes", "1"], "is a phase detector"),
+        (vec!["eval", "--checkpoint", bc, "--phase-source", "learned"], "--phase-model"),
+    ] {
+        let o = wiresort(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(says), "{args:?}: {err}");
+    }
     std::fs::remove_dir_all(dir).ok();
 }
 

@@ -148,7 +148,26 @@ pub fn default_goal_region(i: usize, n: usize) -> Rect {
 impl EnvConfig {
     /// The default configuration for `sticks` sticks.
     pub fn for_sticks(sticks: usize) -> Self {
-        Self { sticks, ..Self::default() }
+        Self { sticks, horizon: Self::stick_horizon(sticks), ..Self::default() }
+    }
+
+    /// Horizon of the stick task for `sticks` sticks (control steps): the study's 500 for one or
+    /// two sticks; from three on, 1.5× the expert's 99th-percentile successful episode length
+    /// measured without a horizon in the way (N = 3: 549 → 825, N = 4: 668 → 1000; about 170
+    /// more steps per further stick), as for wires (`docs/results.md`).
+    pub fn stick_horizon(sticks: usize) -> usize {
+        match sticks {
+            0..=2 => 500,
+            n => 825 + 175 * (n - 3),
+        }
+    }
+
+    /// The default horizon of `task` with `objects` objects.
+    pub fn default_horizon(task: TaskKind, objects: usize) -> usize {
+        match task {
+            TaskKind::Sticks => Self::stick_horizon(objects),
+            TaskKind::Cables => Self::cable_horizon(objects),
+        }
     }
 
     /// Horizon of the wire task for `wires` wires (control steps): 1.5× the expert's 99th
@@ -259,7 +278,14 @@ impl EnvConfig {
 
     /// Parses a JSON configuration, rejecting unknown keys, then validates it.
     pub fn from_json(text: &str) -> Result<Self, ConfigError> {
-        let c: Self = serde_json::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        let v: serde_json::Value =
+            serde_json::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        let has_horizon = v.get("horizon").is_some();
+        let mut c: Self = serde_json::from_value(v).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        if !has_horizon {
+            // Left out, the horizon is the task's default for its object count.
+            c.horizon = Self::default_horizon(c.task, c.sticks);
+        }
         c.validate()?;
         Ok(c)
     }
@@ -359,6 +385,19 @@ impl EnvConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_horizon_scales_with_the_object_count_unless_given() {
+        assert_eq!(EnvConfig::for_sticks(1).horizon, 500);
+        assert_eq!(EnvConfig::for_sticks(2).horizon, 500, "the study's horizon");
+        assert_eq!(EnvConfig::for_sticks(3).horizon, 825);
+        assert_eq!(EnvConfig::from_json(r#"{"sticks": 4}"#).unwrap().horizon, 1000);
+        assert_eq!(EnvConfig::from_json(r#"{"sticks": 3, "horizon": 500}"#).unwrap().horizon, 500);
+        assert_eq!(EnvConfig::from_json(r#"{"task": "cables", "wires": 2}"#).unwrap().horizon, 400);
+        for n in 1..=MAX_STICKS {
+            assert!(EnvConfig::stick_horizon(n + 1) >= EnvConfig::stick_horizon(n));
+        }
+    }
 
     #[test]
     fn unknown_keys_are_rejected_by_name() {

@@ -6,14 +6,20 @@
 //! Episodes run in parallel, one environment and one policy per worker, and the report does not
 //! depend on the number of workers.
 
+pub mod phase_audit;
+
 use std::collections::BTreeMap;
+use std::path::PathBuf;
 
 use rayon::prelude::*;
 use serde::Serialize;
 use wiresort_env::rng::derive_seed;
 use wiresort_env::{EnvConfig, EnvError, WireSortEnv};
-use wiresort_oracle::{Expert, OracleConfig, PhaseTracker};
-use wiresort_policy::{Policy, PolicyError};
+use wiresort_oracle::{Expert, ObjectGeometry, OracleConfig, PhaseTracker, TaskView};
+use wiresort_policy::{PhaseDetector, Policy, PolicyError};
+
+pub use phase_audit::PhaseAudit;
+use phase_audit::RolloutLabels;
 
 /// Errors of evaluation.
 #[derive(Debug, thiserror::Error)]
@@ -69,6 +75,9 @@ pub struct EpisodeResult {
     pub length: usize,
     /// Phase (per the observation-driven tracker) when a failed episode ended.
     pub final_phase: Option<String>,
+    /// Agreement of the phase sources with the rollout's ground-truth labels (audited runs).
+    #[serde(skip)]
+    pub phase_audit: Option<PhaseAudit>,
 }
 
 /// Evaluation summary (JSON keys are a contract: `success_rate`, `return_mean`, `return_std`,
@@ -91,16 +100,38 @@ pub struct EvalReport {
     pub failures_by_phase: BTreeMap<String, usize>,
     /// Every episode.
     pub per_episode: Vec<EpisodeResult>,
+    /// Phase labels of the rollouts against their ground truth (only with [`Audit`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub phase_audit: Option<PhaseAudit>,
 }
 
-fn run_episode(
-    env: &mut WireSortEnv,
-    actor: &mut Actor,
-    index: usize,
-    seed: u64,
-) -> Result<EpisodeResult, EvalError> {
+/// Audit of the phase labels on every rollout ([`phase_audit`]): the tracker's, and those of
+/// the learned detector in `detector` (each worker loads its own copy).
+#[derive(Debug, Clone, Default)]
+pub struct Audit {
+    /// A `wiresort train phase` run directory to score beside the tracker.
+    pub detector: Option<PathBuf>,
+}
+
+/// What a worker holds: its environment, its actor and, in audited runs, the labels' recorder
+/// with its own detector.
+struct Worker {
+    env: WireSortEnv,
+    actor: Actor,
+    audit: Option<Option<PhaseDetector>>,
+}
+
+fn run_episode(worker: &mut Worker, index: usize, seed: u64) -> Result<EpisodeResult, EvalError> {
+    let Worker { env, actor, audit } = worker;
     let mut obs = env.reset(seed)?;
     let cfg = env.config().clone();
+    let geometry = ObjectGeometry::of(&cfg);
+    let mut labels = audit.as_mut().map(|d| {
+        if let Some(d) = d.as_mut() {
+            d.reset();
+        }
+        RolloutLabels::default()
+    });
     let oracle_cfg = OracleConfig::for_task(cfg.task);
     let mut tracker = PhaseTracker::for_env(oracle_cfg.clone(), &cfg, None);
     let mut expert = match actor {
@@ -117,7 +148,11 @@ fn run_episode(
     };
     let mut ret = 0.0;
     loop {
-        let phase = tracker.update(&obs)?.0;
+        let (phase, active) = tracker.update(&obs)?;
+        if let (Some(rec), Some(det)) = (labels.as_mut(), audit.as_mut()) {
+            let learned = det.as_mut().map(|d| d.update(&obs)).transpose()?;
+            rec.push(TaskView::from_privileged(&env.privileged(), geometry), (phase, active), learned);
+        }
         let action = match (&mut expert, &mut *actor) {
             (Some(e), _) => e.act(&env.privileged()).action,
             (None, Actor::Learned(p)) => wiresort_env::Action(p.act(&obs)?),
@@ -134,6 +169,7 @@ fn run_episode(
                 ret,
                 length: step.info.step,
                 final_phase: (!step.success).then(|| phase.name().to_string()),
+                phase_audit: labels.map(|l| l.audit(&oracle_cfg)),
             });
         }
     }
@@ -149,6 +185,20 @@ pub fn evaluate(
     workers: usize,
     on_done: &(dyn Fn(&EpisodeResult) + Sync),
 ) -> Result<EvalReport, EvalError> {
+    evaluate_audited(env_cfg, make_actor, episodes, seed, workers, None, on_done)
+}
+
+/// [`evaluate`], also auditing the phase labels of every rollout when `audit` is given (the
+/// success numbers do not change: the audit only watches).
+pub fn evaluate_audited(
+    env_cfg: &EnvConfig,
+    make_actor: &(dyn Fn() -> Result<Actor, EvalError> + Sync),
+    episodes: usize,
+    seed: u64,
+    workers: usize,
+    audit: Option<&Audit>,
+    on_done: &(dyn Fn(&EpisodeResult) + Sync),
+) -> Result<EvalReport, EvalError> {
     env_cfg.validate().map_err(EnvError::from)?;
     let model = env_cfg.compile_model().map_err(EnvError::from)?;
     let pool =
@@ -157,12 +207,24 @@ pub fn evaluate(
         (0..episodes)
             .into_par_iter()
             .map_init(
-                || -> Result<(WireSortEnv, Actor), EvalError> {
-                    Ok((WireSortEnv::with_model(env_cfg.clone(), model.clone())?, make_actor()?))
+                || -> Result<Worker, EvalError> {
+                    let audit = audit
+                        .map(|a| {
+                            a.detector
+                                .as_deref()
+                                .map(|d| PhaseDetector::load(d, tch::Device::Cpu))
+                                .transpose()
+                        })
+                        .transpose()?;
+                    if let Some(Some(d)) = &audit {
+                        d.check_layout(&wiresort_env::ObsLayout::for_config(env_cfg))?;
+                    }
+                    let env = WireSortEnv::with_model(env_cfg.clone(), model.clone())?;
+                    Ok(Worker { env, actor: make_actor()?, audit })
                 },
                 |state, i| {
-                    let (env, actor) = state.as_mut().map_err(|e| EvalError::Setup(e.to_string()))?;
-                    let r = run_episode(env, actor, i, eval_seed(seed, i))?;
+                    let worker = state.as_mut().map_err(|e| EvalError::Setup(e.to_string()))?;
+                    let r = run_episode(worker, i, eval_seed(seed, i))?;
                     on_done(&r);
                     Ok(r)
                 },
@@ -185,6 +247,15 @@ pub fn evaluate(
         episodes: results.len(),
         seed,
         failures_by_phase,
+        phase_audit: audit.map(|_| {
+            let mut a = PhaseAudit::default();
+            for r in &results {
+                if let Some(x) = &r.phase_audit {
+                    a.merge(x);
+                }
+            }
+            a
+        }),
         per_episode: results,
     })
 }

@@ -331,6 +331,7 @@ pub fn run(
                 config: rl.clone(),
                 device,
                 resume,
+                phase_detector: None,
             };
             wiresort_rl::train(&spec, &mut |rec| {
                 o.rl_record("residual", rec, rl.steps);

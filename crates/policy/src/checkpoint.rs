@@ -114,23 +114,47 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> PolicyError + '_ {
 
 /// Saves `vs` and `meta` into `dir` (created if needed), atomically per file.
 pub fn save(dir: &Path, vs: &tch::nn::VarStore, meta: &CheckpointMeta) -> Result<(), PolicyError> {
+    save_as(dir, vs, META, meta)
+}
+
+/// Saves `vs` as `dir/model.safetensors` and `meta` as `dir/{meta_name}` (created if needed),
+/// atomically per file, weights first.
+pub fn save_as(
+    dir: &Path,
+    vs: &tch::nn::VarStore,
+    meta_name: &str,
+    meta: &impl Serialize,
+) -> Result<(), PolicyError> {
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let weights = dir.join(WEIGHTS);
     let tmp = dir.join(format!(".{WEIGHTS}.tmp.safetensors"));
     vs.save(&tmp)?;
     std::fs::rename(&tmp, &weights).map_err(io(&weights))?;
     let text = serde_json::to_string_pretty(meta).map_err(|e| PolicyError::Invalid(e.to_string()))?;
-    wiresort_io::atomic_write(&dir.join(META), text.as_bytes())?;
+    wiresort_io::atomic_write(&dir.join(meta_name), text.as_bytes())?;
     Ok(())
 }
 
 /// Reads `dir/checkpoint.json`.
 pub fn load_meta(dir: &Path) -> Result<CheckpointMeta, PolicyError> {
-    let path = dir.join(META);
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| PolicyError::Checkpoint { path: path.clone(), message: format!("cannot read: {e}") })?;
+    if !dir.join(META).exists() && dir.join(crate::phase_detector::DETECTOR_META).exists() {
+        return Err(PolicyError::Checkpoint {
+            path: dir.to_path_buf(),
+            message: "is a phase detector (`wiresort train phase`), not a policy; pass it as --phase-model"
+                .into(),
+        });
+    }
+    load_json(&dir.join(META))
+}
+
+/// Reads a JSON metadata file (the error names the file and the field).
+pub fn load_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, PolicyError> {
+    let text = std::fs::read_to_string(path).map_err(|e| PolicyError::Checkpoint {
+        path: path.to_path_buf(),
+        message: format!("cannot read: {e}"),
+    })?;
     serde_json::from_str(&text)
-        .map_err(|e| PolicyError::Checkpoint { path, message: format!("invalid: {e}") })
+        .map_err(|e| PolicyError::Checkpoint { path: path.to_path_buf(), message: format!("invalid: {e}") })
 }
 
 /// Path of the weights file of `dir`.

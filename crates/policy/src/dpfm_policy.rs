@@ -66,7 +66,8 @@ impl DpfmPolicy {
         };
         let (unet, chunk) = (model.unet.clone(), model.chunk);
         unet.validate().map_err(|message| PolicyError::Checkpoint { path: dir.join(META), message })?;
-        let io = InputPipeline::new(meta, dir);
+        let mut io = InputPipeline::new(meta, dir);
+        io.use_attached_detector()?;
         let mut vs = nn::VarStore::new(device);
         let net = crate::fit::init_locked(|| Unet1d::new(&vs.root(), 7, io.input_dim(), &unet));
         load_weights(&mut vs, dir)?;
@@ -146,6 +147,10 @@ impl Policy for DpfmPolicy {
 
     fn gripper_levels(&self) -> Option<&crate::GripperLevels> {
         self.io.meta.gripper_levels.as_ref()
+    }
+
+    fn set_phase_source(&mut self, source: &crate::PhaseSourceSpec) -> Result<(), PolicyError> {
+        self.io.set_phase_source(source)
     }
 
     fn reset(&mut self, seed: u64) {

@@ -23,6 +23,9 @@ pub mod mlp;
 pub mod normalizer;
 pub mod optim;
 pub mod parallel;
+pub mod phase_detector;
+pub mod phase_net;
+pub mod phase_train;
 pub mod policy;
 pub mod unet;
 
@@ -38,5 +41,8 @@ pub use gripper::GripperLevels;
 pub use mlp::{Mlp, MlpConfig};
 pub use normalizer::{NormKind, Normalizer};
 pub use optim::{AdamW, AdamWConfig};
+pub use phase_detector::{DetectorMeta, PhaseDetector, PhaseSource, PhaseSourceSpec};
+pub use phase_net::{PhaseArch, PhaseNetConfig};
+pub use phase_train::{PhaseTrainConfig, train_phase};
 pub use policy::{InputPipeline, MlpPolicy, Policy, load_policy};
 pub use unet::{Unet1d, UnetConfig};

@@ -10,6 +10,8 @@ use tch::{Device, Kind, Tensor, nn, nn::Module};
 use wiresort_env::TaskKind;
 use wiresort_oracle::{OracleConfig, PhaseTracker, context_one_hot};
 
+use crate::phase_detector::{PhaseDetector, PhaseSource, PhaseSourceSpec};
+
 use crate::checkpoint::{CheckpointMeta, ModelConfig, load_meta, weights_path};
 use crate::condition::Condition;
 use crate::error::PolicyError;
@@ -28,6 +30,18 @@ pub trait Policy: Send + std::fmt::Debug {
     fn gripper_levels(&self) -> Option<&crate::GripperLevels> {
         None
     }
+    /// Takes the `obs+phase` context from `source` from the next episode on (the phase tracker
+    /// by default). Errors for a policy without a phase context, or a detector trained for
+    /// another observation layout.
+    fn set_phase_source(&mut self, source: &PhaseSourceSpec) -> Result<(), PolicyError> {
+        match source {
+            PhaseSourceSpec::Tracker => Ok(()),
+            PhaseSourceSpec::Learned(dir) => Err(PolicyError::Invalid(format!(
+                "this policy takes no phase context, so the phase detector {} has nothing to feed",
+                dir.display()
+            ))),
+        }
+    }
 }
 
 /// What every learned policy does to an observation before its network: check the layout,
@@ -36,14 +50,15 @@ pub trait Policy: Send + std::fmt::Debug {
 pub struct InputPipeline {
     /// The checkpoint metadata.
     pub meta: CheckpointMeta,
-    tracker: Option<PhaseTracker>,
+    phase: Option<PhaseSource>,
+    detector: Option<PathBuf>,
     dir: PathBuf,
 }
 
 impl InputPipeline {
     /// The pipeline of the checkpoint in `dir`.
     pub fn new(meta: CheckpointMeta, dir: &Path) -> Self {
-        let mut p = Self { meta, tracker: None, dir: dir.to_path_buf() };
+        let mut p = Self { meta, phase: None, detector: None, dir: dir.to_path_buf() };
         p.reset();
         p
     }
@@ -53,17 +68,72 @@ impl InputPipeline {
         self.meta.condition.input_dim(self.meta.obs_layout.dim(), self.meta.obs_layout.sticks())
     }
 
-    /// Restarts the phase tracker.
+    /// Restarts the phase source (the tracker, or the learned detector set by
+    /// [`InputPipeline::set_phase_source`]).
     pub fn reset(&mut self) {
-        self.tracker = (self.meta.condition == Condition::ObsPhase).then(|| {
-            // The tracker of the task the policy was trained on (its object geometry included;
-            // the stick goal yaw as recorded, for checkpoints older than the stored task).
-            let mut task = self.meta.task();
-            if task.task == TaskKind::Sticks {
-                task.goal_yaw = self.meta.goal_yaw;
+        if self.meta.condition != Condition::ObsPhase {
+            return;
+        }
+        if let Some(PhaseSource::Learned(d)) = self.phase.as_mut() {
+            d.reset();
+            return;
+        }
+        // The tracker of the task the policy was trained on (its object geometry included;
+        // the stick goal yaw as recorded, for checkpoints older than the stored task).
+        let mut task = self.meta.task();
+        if task.task == TaskKind::Sticks {
+            task.goal_yaw = self.meta.goal_yaw;
+        }
+        let order = self.meta.tracker_order.clone();
+        let tracker = PhaseTracker::for_env(OracleConfig::for_task(task.task), &task, order);
+        self.phase = Some(PhaseSource::Tracker(Box::new(tracker)));
+    }
+
+    /// Takes the phase context from `source` (loads a learned detector on the CPU, checking it
+    /// was trained on this policy's observation layout); restarts the episode.
+    pub fn set_phase_source(&mut self, source: &PhaseSourceSpec) -> Result<(), PolicyError> {
+        if self.meta.condition != Condition::ObsPhase {
+            if let PhaseSourceSpec::Learned(d) = source {
+                return Err(PolicyError::Invalid(format!(
+                    "{} is an `{}` policy: it takes no phase context, so the phase detector {} has nothing to feed",
+                    self.dir.display(),
+                    self.meta.condition.name(),
+                    d.display()
+                )));
             }
-            PhaseTracker::for_env(OracleConfig::for_task(task.task), &task, self.meta.tracker_order.clone())
-        });
+            return Ok(());
+        }
+        match source {
+            PhaseSourceSpec::Tracker => {
+                self.phase = None;
+                self.detector = None;
+            }
+            PhaseSourceSpec::Learned(dir) => {
+                let d = PhaseDetector::load(dir, Device::Cpu)?;
+                d.check_layout(&self.meta.obs_layout)?;
+                self.phase = Some(PhaseSource::Learned(Box::new(d)));
+                self.detector = Some(dir.clone());
+            }
+        }
+        self.reset();
+        Ok(())
+    }
+
+    /// Takes the phase context from the detector attached to the checkpoint
+    /// (`phase_detector/`, see [`crate::phase_detector::attach`]), if there is one.
+    pub fn use_attached_detector(&mut self) -> Result<(), PolicyError> {
+        let attached = self.dir.join(crate::phase_detector::ATTACHED);
+        if self.meta.condition == Condition::ObsPhase
+            && attached.join(crate::phase_detector::DETECTOR_META).is_file()
+        {
+            self.set_phase_source(&PhaseSourceSpec::Learned(attached))?;
+        }
+        Ok(())
+    }
+
+    /// The learned detector's directory, if the context comes from one.
+    pub fn detector(&self) -> Option<&Path> {
+        self.detector.as_deref()
     }
 
     fn layout_error(&self, got: usize) -> PolicyError {
@@ -90,7 +160,7 @@ impl InputPipeline {
             return Err(self.layout_error(obs.len()));
         }
         let mut x = obs.to_vec();
-        if let Some(t) = self.tracker.as_mut() {
+        if let Some(t) = self.phase.as_mut() {
             let (phase, active) = t.update(obs)?;
             x.extend(context_one_hot(phase, active, t.sticks()));
         }
@@ -140,7 +210,8 @@ impl MlpPolicy {
                 message: "`model` is not an MLP-BC policy".into(),
             });
         };
-        let io = InputPipeline::new(meta.clone(), dir);
+        let mut io = InputPipeline::new(meta.clone(), dir);
+        io.use_attached_detector()?;
         let mut vs = nn::VarStore::new(device);
         let blocks = Some(meta.obs_layout.object_blocks());
         let net = crate::fit::init_locked(|| Mlp::with_objects(&vs.root(), io.input_dim(), 7, mlp, blocks));
@@ -170,6 +241,10 @@ impl Policy for MlpPolicy {
 
     fn reset(&mut self, _seed: u64) {
         self.io.reset();
+    }
+
+    fn set_phase_source(&mut self, source: &PhaseSourceSpec) -> Result<(), PolicyError> {
+        self.io.set_phase_source(source)
     }
 
     fn act(&mut self, obs: &[f32]) -> Result<[f32; 7], PolicyError> {

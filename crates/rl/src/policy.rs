@@ -134,7 +134,8 @@ pub fn save_policy(
     Ok(wiresort_io::atomic_write(&dir.join(RL_META), text.as_bytes())?)
 }
 
-/// Copies the base checkpoint's files (`checkpoint.json`, `model.safetensors`) into `dir/base`.
+/// Copies the base checkpoint's files (`checkpoint.json`, `model.safetensors`, an attached phase
+/// detector) into `dir/base`.
 pub fn copy_base(base: &Path, dir: &Path) -> Result<PathBuf, RlError> {
     let dst = dir.join(BASE_DIR);
     std::fs::create_dir_all(&dst).map_err(io(&dst))?;
@@ -143,6 +144,10 @@ pub fn copy_base(base: &Path, dir: &Path) -> Result<PathBuf, RlError> {
         let tmp = dst.join(format!(".{f}.tmp"));
         std::fs::copy(&s, &tmp).map_err(io(&s))?;
         std::fs::rename(&tmp, &d).map_err(io(&d))?;
+    }
+    let detector = base.join(wiresort_policy::phase_detector::ATTACHED);
+    if detector.is_dir() {
+        wiresort_policy::phase_detector::attach(&dst, &detector)?;
     }
     Ok(dst)
 }
@@ -282,6 +287,17 @@ impl Policy for RlPolicy {
 
     fn gripper_levels(&self) -> Option<&GripperLevels> {
         self.base.as_ref().and_then(|b| b.gripper_levels())
+    }
+
+    /// The base's phase context (the residual actor itself takes none).
+    fn set_phase_source(&mut self, source: &wiresort_policy::PhaseSourceSpec) -> Result<(), PolicyError> {
+        match self.base.as_mut() {
+            Some(b) => b.set_phase_source(source),
+            None if *source == wiresort_policy::PhaseSourceSpec::Tracker => Ok(()),
+            None => Err(PolicyError::Invalid(
+                "a policy without a base policy takes no phase context (--phase-model)".into(),
+            )),
+        }
     }
 }
 

@@ -63,6 +63,9 @@ pub struct RunSpec {
     pub device: Device,
     /// Continue from the run dir's training state.
     pub resume: bool,
+    /// A learned phase detector for an `obs+phase` base (copied into `base/phase_detector`;
+    /// `None`: the base's own source, the tracker unless it carries a detector).
+    pub phase_detector: Option<PathBuf>,
 }
 
 /// A `metrics.jsonl` line.
@@ -286,9 +289,15 @@ pub fn train(
     }
     // Base policy and action space.
     let base_dir = match (cfg.algo, &spec.base) {
-        (Algo::ResidualTd3, Some(b)) => {
-            Some(if spec.resume { out.join(crate::policy::BASE_DIR) } else { copy_base(b, out)? })
-        }
+        (Algo::ResidualTd3, Some(b)) => Some(if spec.resume {
+            out.join(crate::policy::BASE_DIR)
+        } else {
+            let dst = copy_base(b, out)?;
+            if let Some(d) = &spec.phase_detector {
+                wiresort_policy::phase_detector::attach(&dst, d)?;
+            }
+            dst
+        }),
         (Algo::ResidualTd3, None) => {
             return Err(RlError::Config("residual TD3 needs a base policy (--base RUN_DIR)".into()));
         }
@@ -313,12 +322,15 @@ pub fn train(
     };
     let offline = load_offline(&spec.dataset, &action_norm, cfg.reward, cfg.n_step, cfg.gamma)?;
     let env_cfg = EnvConfig { reward: cfg.reward, ..offline.env_config.clone() };
-    let resolved = serde_json::json!({
+    let mut resolved = serde_json::json!({
         "rl": cfg,
         "dataset": spec.dataset.display().to_string(),
         "base": spec.base.as_ref().map(|b| b.display().to_string()),
         "env": env_cfg,
     });
+    if let Some(d) = &spec.phase_detector {
+        resolved["phase_detector"] = serde_json::json!(d.display().to_string());
+    }
     write_or_check_config(out, &resolved, spec.resume, EXTENDABLE)?;
     let meta = RlPolicyMeta {
         algo: cfg.algo,

@@ -75,6 +75,7 @@ fn spec(data: &Path, base: Option<&Path>, out: &Path, config: RlConfig, resume: 
         config,
         device: Device::Cpu,
         resume,
+        phase_detector: None,
     }
 }
 

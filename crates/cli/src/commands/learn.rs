@@ -6,7 +6,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use wiresort_eval::{Actor, EvalError, evaluate};
+use wiresort_eval::{Actor, EvalError, evaluate_audited};
 use wiresort_policy::{
     BcConfig, ChunkConfig, Condition, ContextTraining, DpfmConfig, DpfmModel, DpfmPolicy, EpochMetrics,
     MlpConfig, NoiseMode, NormKind, TrainConfig, TrainReport, UnetConfig, train_bc, train_dpfm,
@@ -149,16 +149,39 @@ impl CommonTrainArgs {
             tch::Device,
             &mut dyn FnMut(&EpochMetrics) -> ControlFlow<()>,
         ) -> Result<TrainReport, wiresort_policy::PolicyError>,
-    ) -> Result<()> {
-        let device = self.device.device()?;
-        prepare_run_dir(
-            &self.out,
-            &self.dataset,
-            self.resume,
-            self.force,
-            wiresort_policy::fit::TRAIN_STATE,
-        )?;
-        let bar = crate::progress::Progress::new(self.epochs as u64, "epochs");
+    ) -> Result<TrainReport> {
+        let run = RunDir { dataset: &self.dataset, out: &self.out, resume: self.resume, force: self.force };
+        run.train(self.device, self.epochs, train)
+    }
+}
+
+/// Where a trainer reads and writes, and how it treats an existing run.
+pub struct RunDir<'a> {
+    /// The dataset.
+    pub dataset: &'a Path,
+    /// The run directory.
+    pub out: &'a Path,
+    /// Continue the run in `out`.
+    pub resume: bool,
+    /// Start over in `out`.
+    pub force: bool,
+}
+
+impl RunDir<'_> {
+    /// Prepares the run directory, runs `train` on `device` with a progress bar over `epochs`
+    /// and prints its report.
+    pub fn train(
+        &self,
+        device: DeviceArg,
+        epochs: usize,
+        train: impl FnOnce(
+            tch::Device,
+            &mut dyn FnMut(&EpochMetrics) -> ControlFlow<()>,
+        ) -> Result<TrainReport, wiresort_policy::PolicyError>,
+    ) -> Result<TrainReport> {
+        let device = device.device()?;
+        prepare_run_dir(self.out, self.dataset, self.resume, self.force, wiresort_policy::fit::TRAIN_STATE)?;
+        let bar = crate::progress::Progress::new(epochs as u64, "epochs");
         let report = train(device, &mut |m| {
             let msg = format!(
                 "train {:.4} valid {:.4}{}",
@@ -180,7 +203,7 @@ impl CommonTrainArgs {
             report.best_valid_loss,
             report.run_dir.display()
         );
-        Ok(())
+        Ok(report)
     }
 }
 
@@ -319,6 +342,13 @@ pub struct EvalArgs {
     /// (one draw reused for the whole episode), `zero`.
     #[arg(long, value_enum, requires = "checkpoint")]
     noise: Option<Noise>,
+    #[command(flatten)]
+    phase: super::phase::PhaseSourceArgs,
+    /// Also score the phase labels on every rollout against their ground truth from privileged
+    /// state (the expert's phase machine told the object order the rollout followed): the
+    /// tracker's, and the --phase-model detector's when given (`phase_audit` in the report).
+    #[arg(long)]
+    phase_audit: bool,
     /// Also write the report to this JSON file (an existing file is refused unless --force).
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
@@ -362,7 +392,7 @@ pub fn bc(args: &TrainBcArgs) -> Result<()> {
         },
         obs_noise: args.obs_noise,
     };
-    c.run(|device, on_epoch| train_bc(&c.dataset, &c.out, &cfg, device, c.resume, on_epoch))
+    c.run(|device, on_epoch| train_bc(&c.dataset, &c.out, &cfg, device, c.resume, on_epoch)).map(drop)
 }
 
 fn parse_width(s: &str) -> Result<Option<usize>, String> {
@@ -393,7 +423,7 @@ pub fn dpfm(args: &TrainDpfmArgs) -> Result<()> {
         train: c.train_config(),
         ..d
     };
-    c.run(|device, on_epoch| train_dpfm(&c.dataset, &c.out, &cfg, device, c.resume, on_epoch))
+    c.run(|device, on_epoch| train_dpfm(&c.dataset, &c.out, &cfg, device, c.resume, on_epoch)).map(drop)
 }
 
 /// The task a checkpoint in `dir` (trained for `sticks`) is evaluated on: the default task for
@@ -482,6 +512,24 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         ),
         (None, None) => bail!("give --checkpoint RUN_DIR or --policy oracle"),
     };
+    let phase = args.phase.spec()?;
+    if phase == Some(wiresort_policy::PhaseSourceSpec::Tracker)
+        && args.phase.phase_model.is_some()
+        && !args.phase_audit
+    {
+        bail!(
+            "--phase-source tracker with --phase-model: the detector would only be scored, which needs --phase-audit"
+        );
+    }
+    if args.phase.phase_source.is_some() && args.checkpoint.is_none() {
+        bail!(
+            "--phase-source applies to a --checkpoint policy, not to the expert (audit a detector on the expert with --phase-audit --phase-model)"
+        );
+    }
+    let label = match &phase {
+        Some(wiresort_policy::PhaseSourceSpec::Learned(d)) => format!("{label}, phase from {}", d.display()),
+        _ => label,
+    };
     tch::set_num_threads(1);
     let sticks = env_cfg.sticks;
     let order_mode: wiresort_oracle::OrderMode = args.order.unwrap_or(Order::Fixed).into();
@@ -489,16 +537,21 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         match &args.checkpoint {
             Some(dir) => {
                 let layout = wiresort_env::ObsLayout::for_config(&env_cfg);
-                if args.exec.is_none() && args.euler_steps.is_none() && args.noise.is_none() {
-                    let p = wiresort_rl::policy::load_any(dir, tch::Device::Cpu, &layout)
-                        .map_err(|e| EvalError::Setup(e.to_string()))?;
-                    return Ok(Actor::Learned(p));
+                let mut p: Box<dyn wiresort_policy::Policy> =
+                    if args.exec.is_none() && args.euler_steps.is_none() && args.noise.is_none() {
+                        wiresort_rl::policy::load_any(dir, tch::Device::Cpu, &layout)
+                            .map_err(|e| EvalError::Setup(e.to_string()))?
+                    } else {
+                        let mut p = DpfmPolicy::load(dir, tch::Device::Cpu)?;
+                        p.io().check_layout(&layout)?;
+                        p.set_execution(args.exec, args.euler_steps)?;
+                        p.set_noise(args.noise.map_or(NoiseMode::Fresh, NoiseMode::from));
+                        Box::new(p)
+                    };
+                if let Some(source) = &phase {
+                    p.set_phase_source(source)?;
                 }
-                let mut p = DpfmPolicy::load(dir, tch::Device::Cpu)?;
-                p.io().check_layout(&layout)?;
-                p.set_execution(args.exec, args.euler_steps)?;
-                p.set_noise(args.noise.map_or(NoiseMode::Fresh, NoiseMode::from));
-                Ok(Actor::Learned(Box::new(p)))
+                Ok(Actor::Learned(p))
             }
             // Random/paired order: episodes cycle through the permutations.
             None if order_mode == wiresort_oracle::OrderMode::Fixed => {
@@ -509,10 +562,19 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     };
     let bar = episode_bar(args.episodes);
     let ok = AtomicUsize::new(0);
-    let report = evaluate(&env_cfg, &make_actor, args.episodes, args.seed, args.workers, &|r| {
-        let s = ok.fetch_add(r.success as usize, Ordering::Relaxed) + r.success as usize;
-        bar.inc_with(|n| format!("success {:.1} %", 100.0 * s as f64 / n as f64));
-    })?;
+    let audit = args.phase_audit.then(|| wiresort_eval::Audit { detector: args.phase.phase_model.clone() });
+    let report = evaluate_audited(
+        &env_cfg,
+        &make_actor,
+        args.episodes,
+        args.seed,
+        args.workers,
+        audit.as_ref(),
+        &|r| {
+            let s = ok.fetch_add(r.success as usize, Ordering::Relaxed) + r.success as usize;
+            bar.inc_with(|n| format!("success {:.1} %", 100.0 * s as f64 / n as f64));
+        },
+    )?;
     bar.finish();
     let text = serde_json::to_string_pretty(&report)?;
     if let Some(out) = &args.out {
@@ -532,6 +594,17 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         );
         if !report.failures_by_phase.is_empty() {
             println!("  failures by final phase: {:?}", report.failures_by_phase);
+        }
+        if let Some(a) = &report.phase_audit {
+            let learned = a
+                .learned
+                .as_ref()
+                .map_or(String::new(), |l| format!(", learned detector {:.2} %", 100.0 * l.rate()));
+            println!(
+                "  phase labels vs ground truth over {} steps: tracker {:.2} %{learned}",
+                a.tracker.steps,
+                100.0 * a.tracker.rate()
+            );
         }
     }
     Ok(())

@@ -6,6 +6,7 @@ pub mod demo;
 pub mod env;
 pub mod learn;
 pub mod oracle;
+pub mod phase;
 pub mod pipeline;
 pub mod render;
 pub mod report;

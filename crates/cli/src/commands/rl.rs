@@ -194,6 +194,10 @@ pub struct TrainResidualArgs {
     /// Frozen base policy (an MLP-BC or DPFM-BC run dir); copied into RUN_DIR/base.
     #[arg(long, value_name = "RUN_DIR")]
     pub base: PathBuf,
+    /// An `obs+phase` base's phase context from this learned detector (a `train phase` run dir,
+    /// copied into RUN_DIR/base/phase_detector) instead of the heuristic tracker.
+    #[arg(long, value_name = "RUN_DIR")]
+    pub phase_model: Option<PathBuf>,
     #[command(flatten)]
     pub rl: RlArgs,
 }
@@ -224,7 +228,13 @@ pub struct SweepResidualArgs {
 }
 
 /// Runs one training with a progress bar; returns the run's last evaluation.
-fn run_one(base: Option<&Path>, args: &RlArgs, cfg: RlConfig, out: &Path) -> Result<wiresort_rl::RunSummary> {
+fn run_one(
+    base: Option<&Path>,
+    phase_model: Option<&Path>,
+    args: &RlArgs,
+    cfg: RlConfig,
+    out: &Path,
+) -> Result<wiresort_rl::RunSummary> {
     let spec = RunSpec {
         dataset: args.dataset.clone(),
         base: base.map(Path::to_path_buf),
@@ -232,6 +242,7 @@ fn run_one(base: Option<&Path>, args: &RlArgs, cfg: RlConfig, out: &Path) -> Res
         config: cfg.clone(),
         device: args.device.device()?,
         resume: args.resume,
+        phase_detector: phase_model.map(Path::to_path_buf),
     };
     let bar = crate::progress::Progress::new(cfg.steps, "env steps");
     let summary = train(&spec, &mut |r| {
@@ -271,13 +282,14 @@ fn run_one(base: Option<&Path>, args: &RlArgs, cfg: RlConfig, out: &Path) -> Res
 /// `train residual`.
 pub fn residual(a: &TrainResidualArgs) -> Result<()> {
     prepare_run_dir(&a.rl.out, &a.rl.dataset, a.rl.resume, a.rl.force, wiresort_rl::train::STATE_JSON)?;
-    run_one(Some(&a.base), &a.rl, a.rl.config(Algo::ResidualTd3)?, &a.rl.out).map(|_| ())
+    run_one(Some(&a.base), a.phase_model.as_deref(), &a.rl, a.rl.config(Algo::ResidualTd3)?, &a.rl.out)
+        .map(|_| ())
 }
 
 /// `train sac`.
 pub fn sac(a: &TrainSacArgs) -> Result<()> {
     prepare_run_dir(&a.rl.out, &a.rl.dataset, a.rl.resume, a.rl.force, wiresort_rl::train::STATE_JSON)?;
-    run_one(None, &a.rl, a.rl.config(Algo::Sac)?, &a.rl.out).map(|_| ())
+    run_one(None, None, &a.rl, a.rl.config(Algo::Sac)?, &a.rl.out).map(|_| ())
 }
 
 /// `sweep residual`: `sweep run` of `train residual` over α × offline fraction × seeds. The

@@ -1,0 +1,96 @@
+//! Phase labels on policy rollouts: the ground truth from privileged simulator state, and how
+//! often the heuristic tracker and a learned detector agree with it.
+//!
+//! Ground truth of a rollout (defined after the episode, with hindsight): the expert's phase
+//! machine ([`PhaseMachine`], the rules that label the demonstrations) fed the privileged state
+//! of every step (exact poses, not observations), told the object order the policy actually
+//! followed — objects in the order in which each was first lifted 2 cm above its resting
+//! height, then the never-lifted ones by index. On the expert's own rollouts this reproduces its
+//! labels; on a policy's it says which object the policy was working on and in which phase,
+//! without guessing the object from the hand's motion as the tracker must.
+
+use serde::Serialize;
+use wiresort_oracle::{OracleConfig, Phase, PhaseMachine, StickOrder, TaskView};
+use wiresort_policy::phase_detector::PhaseAccuracy;
+
+/// Height above its resting height at which an object counts as lifted (m).
+pub const LIFTED: f64 = 0.02;
+
+/// Agreement of the phase sources with the ground truth over evaluated rollouts.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct PhaseAudit {
+    /// The heuristic tracker (on observations).
+    pub tracker: PhaseAccuracy,
+    /// The learned detector, when one was given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub learned: Option<PhaseAccuracy>,
+}
+
+impl PhaseAudit {
+    /// Adds the counts of `other`.
+    pub fn merge(&mut self, other: &PhaseAudit) {
+        self.tracker.merge(&other.tracker);
+        match (&mut self.learned, &other.learned) {
+            (Some(a), Some(b)) => a.merge(b),
+            (None, Some(b)) => self.learned = Some(b.clone()),
+            _ => {}
+        }
+    }
+}
+
+/// One rollout's record: the privileged view and each source's labels, step by step.
+#[derive(Debug, Default)]
+pub struct RolloutLabels {
+    views: Vec<TaskView>,
+    tracker: Vec<(Phase, usize)>,
+    learned: Vec<(Phase, usize)>,
+}
+
+impl RolloutLabels {
+    /// Records one step.
+    pub fn push(&mut self, view: TaskView, tracker: (Phase, usize), learned: Option<(Phase, usize)>) {
+        self.views.push(view);
+        self.tracker.push(tracker);
+        self.learned.extend(learned);
+    }
+
+    /// The object order the rollout followed (first lifts, then the rest by index).
+    pub fn executed_order(&self) -> Vec<usize> {
+        let Some(first) = self.views.first() else { return Vec::new() };
+        let n = first.sticks.len();
+        let rest = first.geometry.resting_z;
+        let mut lifted: Vec<(usize, usize)> = (0..n)
+            .filter_map(|s| {
+                self.views.iter().position(|v| v.sticks[s].pos[2] > rest + LIFTED).map(|t| (t, s))
+            })
+            .collect();
+        lifted.sort();
+        let mut order: Vec<usize> = lifted.into_iter().map(|(_, s)| s).collect();
+        let never: Vec<usize> = (0..n).filter(|s| !order.contains(s)).collect();
+        order.extend(never);
+        order
+    }
+
+    /// The ground-truth labels of every step (see the module docs).
+    pub fn ground_truth(&self, cfg: &OracleConfig) -> Vec<(Phase, usize)> {
+        let order = self.executed_order();
+        let mut m = PhaseMachine::new(cfg.clone(), StickOrder::Given(order.clone()), order.len());
+        self.views.iter().map(|v| m.update(v)).collect()
+    }
+
+    /// Each source's agreement with the ground truth.
+    pub fn audit(&self, cfg: &OracleConfig) -> PhaseAudit {
+        let truth = self.ground_truth(cfg);
+        let score = |pred: &[(Phase, usize)]| {
+            let mut a = PhaseAccuracy::default();
+            for (p, t) in pred.iter().zip(&truth) {
+                a.add(*p, *t);
+            }
+            a
+        };
+        PhaseAudit {
+            tracker: score(&self.tracker),
+            learned: (!self.learned.is_empty()).then(|| score(&self.learned)),
+        }
+    }
+}

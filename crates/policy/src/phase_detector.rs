@@ -1,0 +1,222 @@
+//! The learned phase detector as a checkpoint and as a drop-in for the heuristic phase tracker.
+//!
+//! A detector run directory holds `model.safetensors` and `detector.json` ([`DetectorMeta`]: the
+//! network shape, the observation normaliser, the layout and task it was trained on). At
+//! inference [`PhaseDetector::update`] takes one raw observation (D) per step, in order, and
+//! returns (phase, active object) like [`wiresort_oracle::PhaseTracker::update`];
+//! [`PhaseSource`] is what a phase-conditioned policy's input pipeline holds: the tracker or a
+//! detector.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use tch::{Device, nn};
+use wiresort_env::ObsLayout;
+use wiresort_oracle::{Phase, PhaseTracker};
+
+use crate::checkpoint::load_json;
+use crate::error::PolicyError;
+use crate::normalizer::Normalizer;
+use crate::phase_net::{PhaseNet, PhaseNetConfig, PhaseStream};
+
+/// Metadata file of a detector run directory.
+pub const DETECTOR_META: &str = "detector.json";
+
+/// Everything but the detector's weights.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DetectorMeta {
+    /// Network shape.
+    pub model: PhaseNetConfig,
+    /// Normaliser of the observation (D).
+    pub input_norm: Normalizer,
+    /// Observation layout it was trained on.
+    pub obs_layout: ObsLayout,
+    /// The task it was trained on (the dataset's env config).
+    pub env: wiresort_env::EnvConfig,
+    /// Dataset it was trained on.
+    pub dataset: String,
+    /// FNV-1a 64 fingerprint of the dataset file's bytes.
+    pub dataset_fingerprint: String,
+    /// Epoch the weights are from.
+    pub epoch: usize,
+    /// Validation loss (cross-entropy of phase plus active object) at that epoch.
+    pub valid_loss: f64,
+    /// Per-step accuracy of (phase, active) together on the validation demos at that epoch.
+    pub valid_accuracy: f64,
+    /// Version of wiresort that wrote it.
+    pub wiresort_version: String,
+}
+
+/// A trained detector, streaming one episode at a time.
+#[derive(Debug)]
+pub struct PhaseDetector {
+    _vs: nn::VarStore,
+    net: PhaseNet,
+    stream: PhaseStream,
+    meta: DetectorMeta,
+    dir: PathBuf,
+}
+
+impl PhaseDetector {
+    /// Loads the detector in `dir` onto `device`.
+    pub fn load(dir: &Path, device: Device) -> Result<Self, PolicyError> {
+        let meta: DetectorMeta = load_json(&dir.join(DETECTOR_META))?;
+        let mut vs = nn::VarStore::new(device);
+        let net = crate::fit::init_locked(|| {
+            PhaseNet::new(&vs.root(), meta.obs_layout.dim(), meta.obs_layout.sticks(), &meta.model)
+        });
+        crate::policy::load_weights(&mut vs, dir)?;
+        let stream = net.stream();
+        Ok(Self { _vs: vs, net, stream, meta, dir: dir.to_path_buf() })
+    }
+
+    /// Its metadata.
+    pub fn meta(&self) -> &DetectorMeta {
+        &self.meta
+    }
+
+    /// Errors unless it was trained on observations of `layout` (the error names its directory).
+    pub fn check_layout(&self, layout: &ObsLayout) -> Result<(), PolicyError> {
+        if *layout != self.meta.obs_layout {
+            return Err(PolicyError::ObsLayout {
+                path: self.dir.clone(),
+                expected: self.meta.obs_layout.dim(),
+                sticks: self.meta.obs_layout.sticks(),
+                got: layout.dim(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Starts a new episode.
+    pub fn reset(&mut self) {
+        self.stream = self.net.stream();
+    }
+
+    /// (phase, active) of the step whose raw observation is `obs` (D); call once per step.
+    pub fn update(&mut self, obs: &[f32]) -> Result<(Phase, usize), PolicyError> {
+        if obs.len() != self.meta.obs_layout.dim() {
+            return Err(PolicyError::ObsLayout {
+                path: self.dir.clone(),
+                expected: self.meta.obs_layout.dim(),
+                sticks: self.meta.obs_layout.sticks(),
+                got: obs.len(),
+            });
+        }
+        let mut x = obs.to_vec();
+        self.meta.input_norm.normalize(&mut x);
+        let logits = tch::no_grad(|| self.net.step(&x, &mut self.stream));
+        let (p, a) = crate::phase_net::decode(&logits);
+        let phase = Phase::from_index(p.int64_value(&[]) as u8).expect("argmax of 8 logits");
+        Ok((phase, a.int64_value(&[]) as usize))
+    }
+
+    /// Number of objects.
+    pub fn sticks(&self) -> usize {
+        self.net.sticks()
+    }
+}
+
+/// Where a phase-conditioned policy's (phase, active) context comes from at inference.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub enum PhaseSourceSpec {
+    /// The heuristic, observation-driven tracker (the expert's phase machine on observations).
+    #[default]
+    Tracker,
+    /// The learned detector in this run directory.
+    Learned(PathBuf),
+}
+
+/// A live phase source (one per episode stream).
+#[derive(Debug)]
+pub enum PhaseSource {
+    /// The heuristic tracker.
+    Tracker(Box<PhaseTracker>),
+    /// A learned detector.
+    Learned(Box<PhaseDetector>),
+}
+
+impl PhaseSource {
+    /// (phase, active) of the step whose observation is `obs`.
+    pub fn update(&mut self, obs: &[f32]) -> Result<(Phase, usize), PolicyError> {
+        match self {
+            PhaseSource::Tracker(t) => Ok(t.update(obs)?),
+            PhaseSource::Learned(d) => d.update(obs),
+        }
+    }
+
+    /// Number of objects.
+    pub fn sticks(&self) -> usize {
+        match self {
+            PhaseSource::Tracker(t) => t.sticks(),
+            PhaseSource::Learned(d) => d.sticks(),
+        }
+    }
+}
+
+/// Per-step agreement of predicted (phase, active) labels with reference labels.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct PhaseAccuracy {
+    /// Steps compared.
+    pub steps: usize,
+    /// Steps with phase and active object both right.
+    pub both: usize,
+    /// Steps with the phase right.
+    pub phase: usize,
+    /// Steps with the active object right.
+    pub active: usize,
+    /// Per reference phase: (steps with both right, steps).
+    pub by_phase: [(usize, usize); Phase::COUNT],
+}
+
+impl PhaseAccuracy {
+    /// Counts one step: `predicted` against `reference`.
+    pub fn add(&mut self, predicted: (Phase, usize), reference: (Phase, usize)) {
+        let (p, a) = (predicted.0 == reference.0, predicted.1 == reference.1);
+        self.steps += 1;
+        self.both += (p && a) as usize;
+        self.phase += p as usize;
+        self.active += a as usize;
+        let slot = &mut self.by_phase[reference.0.index() as usize];
+        slot.0 += (p && a) as usize;
+        slot.1 += 1;
+    }
+
+    /// Adds the counts of `other`.
+    pub fn merge(&mut self, other: &PhaseAccuracy) {
+        self.steps += other.steps;
+        self.both += other.both;
+        self.phase += other.phase;
+        self.active += other.active;
+        for (s, o) in self.by_phase.iter_mut().zip(&other.by_phase) {
+            s.0 += o.0;
+            s.1 += o.1;
+        }
+    }
+
+    /// Fraction of steps with both labels right (1 when nothing was compared).
+    pub fn rate(&self) -> f64 {
+        if self.steps == 0 { 1.0 } else { self.both as f64 / self.steps as f64 }
+    }
+}
+
+/// Sub-directory of a policy checkpoint holding a detector attached to it ([`attach`]): the
+/// policy then takes its phase context from that detector when loaded.
+pub const ATTACHED: &str = "phase_detector";
+
+/// Copies the detector in `detector` into `policy_dir/phase_detector` (atomically per file), so
+/// the `obs+phase` policy in `policy_dir` loads with it as its phase source.
+pub fn attach(policy_dir: &Path, detector: &Path) -> Result<(), PolicyError> {
+    load_json::<DetectorMeta>(&detector.join(DETECTOR_META))?;
+    let dst = policy_dir.join(ATTACHED);
+    std::fs::create_dir_all(&dst)
+        .map_err(|e| PolicyError::Io { path: dst.clone(), message: e.to_string() })?;
+    for f in [crate::checkpoint::WEIGHTS, DETECTOR_META] {
+        let (s, d) = (detector.join(f), dst.join(f));
+        let bytes =
+            std::fs::read(&s).map_err(|e| PolicyError::Io { path: s.clone(), message: e.to_string() })?;
+        wiresort_io::atomic_write(&d, &bytes)?;
+    }
+    Ok(())
+}
