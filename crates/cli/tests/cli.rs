@@ -352,6 +352,8 @@ fn a_trained_phase_detector_is_scored_and_feeds_an_obs_phase_policy() {
     assert_eq!(v[0]["source"], "tracker");
     assert!(v[0]["accuracy"].as_f64().unwrap() > 0.99, "the tracker reproduces the expert's labels: {v}");
     assert!(v[1]["accuracy"].as_f64().unwrap() > 0.0, "{v}");
+    assert!(v[2]["source"].as_str().unwrap().starts_with("hybrid"), "{v}");
+    assert_eq!(v[2]["phase_accuracy"], v[0]["phase_accuracy"], "the hybrid's phase is the tracker's");
     for (run, cond) in [(bc, "obs+phase"), (bco, "obs")] {
         let o = wiresort(&[
             "train",

@@ -24,16 +24,21 @@ pub struct PhaseAudit {
     /// The learned detector, when one was given.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub learned: Option<PhaseAccuracy>,
+    /// The tracker's phase with the detector's active object (`--phase-source hybrid`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hybrid: Option<PhaseAccuracy>,
 }
 
 impl PhaseAudit {
     /// Adds the counts of `other`.
     pub fn merge(&mut self, other: &PhaseAudit) {
         self.tracker.merge(&other.tracker);
-        match (&mut self.learned, &other.learned) {
-            (Some(a), Some(b)) => a.merge(b),
-            (None, Some(b)) => self.learned = Some(b.clone()),
-            _ => {}
+        for (mine, theirs) in [(&mut self.learned, &other.learned), (&mut self.hybrid, &other.hybrid)] {
+            match (mine.as_mut(), theirs) {
+                (Some(a), Some(b)) => a.merge(b),
+                (None, Some(b)) => *mine = Some(b.clone()),
+                _ => {}
+            }
         }
     }
 }
@@ -88,9 +93,12 @@ impl RolloutLabels {
             }
             a
         };
+        let hybrid: Vec<(Phase, usize)> =
+            self.tracker.iter().zip(&self.learned).map(|(t, l)| (t.0, l.1)).collect();
         PhaseAudit {
             tracker: score(&self.tracker),
             learned: (!self.learned.is_empty()).then(|| score(&self.learned)),
+            hybrid: (!hybrid.is_empty()).then(|| score(&hybrid)),
         }
     }
 }

@@ -39,7 +39,7 @@ fn the_ground_truth_of_an_expert_rollout_is_the_experts_labels() {
         let audit = rec.audit(&oracle);
         assert_eq!(audit.tracker.steps, labels.len());
         assert!(audit.tracker.rate() > 0.9, "tracker {}", audit.tracker.rate());
-        assert!(audit.learned.is_none());
+        assert!(audit.learned.is_none() && audit.hybrid.is_none());
     }
 }
 

@@ -126,6 +126,19 @@ pub enum PhaseSourceSpec {
     Tracker,
     /// The learned detector in this run directory.
     Learned(PathBuf),
+    /// The tracker's phase with the active object of the learned detector in this run directory
+    /// (each is the better of the two at its half of the label: docs/results.md).
+    Hybrid(PathBuf),
+}
+
+impl PhaseSourceSpec {
+    /// The detector's run directory, if the source uses one.
+    pub fn detector(&self) -> Option<&Path> {
+        match self {
+            PhaseSourceSpec::Tracker => None,
+            PhaseSourceSpec::Learned(d) | PhaseSourceSpec::Hybrid(d) => Some(d),
+        }
+    }
 }
 
 /// A live phase source (one per episode stream).
@@ -135,21 +148,54 @@ pub enum PhaseSource {
     Tracker(Box<PhaseTracker>),
     /// A learned detector.
     Learned(Box<PhaseDetector>),
+    /// The tracker's phase, the detector's active object.
+    Hybrid(Box<PhaseTracker>, Box<PhaseDetector>),
 }
 
 impl PhaseSource {
+    /// The source of `spec` (a detector loaded on the CPU), with `tracker` as its tracker.
+    pub fn new(spec: &PhaseSourceSpec, tracker: PhaseTracker) -> Result<Self, PolicyError> {
+        let load = |d: &Path| PhaseDetector::load(d, Device::Cpu).map(Box::new);
+        Ok(match spec {
+            PhaseSourceSpec::Tracker => PhaseSource::Tracker(Box::new(tracker)),
+            PhaseSourceSpec::Learned(d) => PhaseSource::Learned(load(d)?),
+            PhaseSourceSpec::Hybrid(d) => PhaseSource::Hybrid(Box::new(tracker), load(d)?),
+        })
+    }
+
+    /// Starts a new episode (`tracker`: a fresh tracker, for the sources that use one).
+    pub fn restart(&mut self, tracker: PhaseTracker) {
+        match self {
+            PhaseSource::Tracker(t) => **t = tracker,
+            PhaseSource::Learned(d) => d.reset(),
+            PhaseSource::Hybrid(t, d) => {
+                **t = tracker;
+                d.reset();
+            }
+        }
+    }
+
+    /// The learned detector, if the source uses one.
+    pub fn detector(&self) -> Option<&PhaseDetector> {
+        match self {
+            PhaseSource::Tracker(_) => None,
+            PhaseSource::Learned(d) | PhaseSource::Hybrid(_, d) => Some(d),
+        }
+    }
+
     /// (phase, active) of the step whose observation is `obs`.
     pub fn update(&mut self, obs: &[f32]) -> Result<(Phase, usize), PolicyError> {
         match self {
             PhaseSource::Tracker(t) => Ok(t.update(obs)?),
             PhaseSource::Learned(d) => d.update(obs),
+            PhaseSource::Hybrid(t, d) => Ok((t.update(obs)?.0, d.update(obs)?.1)),
         }
     }
 
     /// Number of objects.
     pub fn sticks(&self) -> usize {
         match self {
-            PhaseSource::Tracker(t) => t.sticks(),
+            PhaseSource::Tracker(t) | PhaseSource::Hybrid(t, _) => t.sticks(),
             PhaseSource::Learned(d) => d.sticks(),
         }
     }

@@ -10,7 +10,7 @@ use tch::{Device, Kind, Tensor, nn, nn::Module};
 use wiresort_env::TaskKind;
 use wiresort_oracle::{OracleConfig, PhaseTracker, context_one_hot};
 
-use crate::phase_detector::{PhaseDetector, PhaseSource, PhaseSourceSpec};
+use crate::phase_detector::{PhaseSource, PhaseSourceSpec};
 
 use crate::checkpoint::{CheckpointMeta, ModelConfig, load_meta, weights_path};
 use crate::condition::Condition;
@@ -34,9 +34,9 @@ pub trait Policy: Send + std::fmt::Debug {
     /// by default). Errors for a policy without a phase context, or a detector trained for
     /// another observation layout.
     fn set_phase_source(&mut self, source: &PhaseSourceSpec) -> Result<(), PolicyError> {
-        match source {
-            PhaseSourceSpec::Tracker => Ok(()),
-            PhaseSourceSpec::Learned(dir) => Err(PolicyError::Invalid(format!(
+        match source.detector() {
+            None => Ok(()),
+            Some(dir) => Err(PolicyError::Invalid(format!(
                 "this policy takes no phase context, so the phase detector {} has nothing to feed",
                 dir.display()
             ))),
@@ -68,32 +68,33 @@ impl InputPipeline {
         self.meta.condition.input_dim(self.meta.obs_layout.dim(), self.meta.obs_layout.sticks())
     }
 
-    /// Restarts the phase source (the tracker, or the learned detector set by
-    /// [`InputPipeline::set_phase_source`]).
-    pub fn reset(&mut self) {
-        if self.meta.condition != Condition::ObsPhase {
-            return;
-        }
-        if let Some(PhaseSource::Learned(d)) = self.phase.as_mut() {
-            d.reset();
-            return;
-        }
-        // The tracker of the task the policy was trained on (its object geometry included;
-        // the stick goal yaw as recorded, for checkpoints older than the stored task).
+    /// A fresh phase tracker for the task the policy was trained on (its object geometry
+    /// included; the stick goal yaw as recorded, for checkpoints older than the stored task).
+    fn fresh_tracker(&self) -> PhaseTracker {
         let mut task = self.meta.task();
         if task.task == TaskKind::Sticks {
             task.goal_yaw = self.meta.goal_yaw;
         }
-        let order = self.meta.tracker_order.clone();
-        let tracker = PhaseTracker::for_env(OracleConfig::for_task(task.task), &task, order);
-        self.phase = Some(PhaseSource::Tracker(Box::new(tracker)));
+        PhaseTracker::for_env(OracleConfig::for_task(task.task), &task, self.meta.tracker_order.clone())
+    }
+
+    /// Restarts the phase source (the tracker, or what [`InputPipeline::set_phase_source`] set).
+    pub fn reset(&mut self) {
+        if self.meta.condition != Condition::ObsPhase {
+            return;
+        }
+        let tracker = self.fresh_tracker();
+        match self.phase.as_mut() {
+            Some(p) => p.restart(tracker),
+            None => self.phase = Some(PhaseSource::Tracker(Box::new(tracker))),
+        }
     }
 
     /// Takes the phase context from `source` (loads a learned detector on the CPU, checking it
     /// was trained on this policy's observation layout); restarts the episode.
     pub fn set_phase_source(&mut self, source: &PhaseSourceSpec) -> Result<(), PolicyError> {
         if self.meta.condition != Condition::ObsPhase {
-            if let PhaseSourceSpec::Learned(d) = source {
+            if let Some(d) = source.detector() {
                 return Err(PolicyError::Invalid(format!(
                     "{} is an `{}` policy: it takes no phase context, so the phase detector {} has nothing to feed",
                     self.dir.display(),
@@ -103,19 +104,12 @@ impl InputPipeline {
             }
             return Ok(());
         }
-        match source {
-            PhaseSourceSpec::Tracker => {
-                self.phase = None;
-                self.detector = None;
-            }
-            PhaseSourceSpec::Learned(dir) => {
-                let d = PhaseDetector::load(dir, Device::Cpu)?;
-                d.check_layout(&self.meta.obs_layout)?;
-                self.phase = Some(PhaseSource::Learned(Box::new(d)));
-                self.detector = Some(dir.clone());
-            }
+        let p = PhaseSource::new(source, self.fresh_tracker())?;
+        if let Some(d) = p.detector() {
+            d.check_layout(&self.meta.obs_layout)?;
         }
-        self.reset();
+        self.phase = Some(p);
+        self.detector = source.detector().map(Path::to_path_buf);
         Ok(())
     }
 

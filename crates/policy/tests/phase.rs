@@ -84,6 +84,9 @@ fn detectors_learn_the_labels_reproducibly_and_plug_into_a_policy() {
     p.reset(0);
     let with_detector = p.act(&obs).unwrap();
     assert!(with_detector.iter().all(|v| v.is_finite()));
+    p.set_phase_source(&PhaseSourceSpec::Hybrid(d.join("Gru"))).unwrap();
+    p.reset(0);
+    assert!(p.act(&obs).unwrap().iter().all(|v| v.is_finite()));
     p.set_phase_source(&PhaseSourceSpec::Tracker).unwrap();
     p.reset(0);
     assert_eq!(p.act(&obs).unwrap(), with_tracker, "back to the tracker");

@@ -293,7 +293,7 @@ impl Policy for RlPolicy {
     fn set_phase_source(&mut self, source: &wiresort_policy::PhaseSourceSpec) -> Result<(), PolicyError> {
         match self.base.as_mut() {
             Some(b) => b.set_phase_source(source),
-            None if *source == wiresort_policy::PhaseSourceSpec::Tracker => Ok(()),
+            None if source.detector().is_none() => Ok(()),
             None => Err(PolicyError::Invalid(
                 "a policy without a base policy takes no phase context (--phase-model)".into(),
             )),

@@ -528,6 +528,9 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     }
     let label = match &phase {
         Some(wiresort_policy::PhaseSourceSpec::Learned(d)) => format!("{label}, phase from {}", d.display()),
+        Some(wiresort_policy::PhaseSourceSpec::Hybrid(d)) => {
+            format!("{label}, tracker phase, active object from {}", d.display())
+        }
         _ => label,
     };
     tch::set_num_threads(1);
@@ -596,10 +599,12 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
             println!("  failures by final phase: {:?}", report.failures_by_phase);
         }
         if let Some(a) = &report.phase_audit {
-            let learned = a
-                .learned
-                .as_ref()
-                .map_or(String::new(), |l| format!(", learned detector {:.2} %", 100.0 * l.rate()));
+            let learned = match (&a.learned, &a.hybrid) {
+                (Some(l), Some(h)) => {
+                    format!(", learned detector {:.2} %, hybrid {:.2} %", 100.0 * l.rate(), 100.0 * h.rate())
+                }
+                _ => String::new(),
+            };
             println!(
                 "  phase labels vs ground truth over {} steps: tracker {:.2} %{learned}",
                 a.tracker.steps,

@@ -10,7 +10,8 @@ use wiresort_dataset::DemoFile;
 use wiresort_oracle::{OracleConfig, OrderMode, Phase, PhaseTracker};
 use wiresort_policy::phase_detector::PhaseAccuracy;
 use wiresort_policy::{
-    PhaseArch, PhaseDetector, PhaseNetConfig, PhaseSource, PhaseTrainConfig, TrainConfig, train_phase,
+    PhaseArch, PhaseDetector, PhaseNetConfig, PhaseSource, PhaseSourceSpec, PhaseTrainConfig, TrainConfig,
+    train_phase,
 };
 
 use super::learn::{DeviceArg, RunDir};
@@ -142,13 +143,20 @@ pub fn accuracy(args: &PhaseAccuracyArgs) -> Result<()> {
     let env = m.env_config.clone();
     let order = (m.order_mode == OrderMode::Fixed.name()).then(|| (0..env.sticks).collect::<Vec<_>>());
     let oracle = OracleConfig::for_task(env.task);
-    let tracker =
-        || PhaseSource::Tracker(Box::new(PhaseTracker::for_env(oracle.clone(), &env, order.clone())));
-    let mut sources = vec![("tracker".to_string(), tracker())];
+    let tracker = || PhaseTracker::for_env(oracle.clone(), &env, order.clone());
+    let mut sources = vec![("tracker".to_string(), PhaseSource::Tracker(Box::new(tracker())))];
     for dir in &args.phase_model {
-        let d = PhaseDetector::load(dir, tch::Device::Cpu)?;
-        d.check_layout(&m.obs_layout)?;
-        sources.push((dir.display().to_string(), PhaseSource::Learned(Box::new(d))));
+        for (spec, name) in [
+            (PhaseSourceSpec::Learned(dir.clone()), dir.display().to_string()),
+            (
+                PhaseSourceSpec::Hybrid(dir.clone()),
+                format!("hybrid (tracker phase, {} active object)", dir.display()),
+            ),
+        ] {
+            let s = PhaseSource::new(&spec, tracker())?;
+            s.detector().map(|d| d.check_layout(&m.obs_layout)).transpose()?;
+            sources.push((name, s));
+        }
     }
     tch::set_num_threads(1);
     let mut scores = vec![PhaseAccuracy::default(); sources.len()];
@@ -156,10 +164,7 @@ pub fn accuracy(args: &PhaseAccuracyArgs) -> Result<()> {
     for i in 0..f.len() {
         let demo = f.demo(i)?;
         for ((_, source), acc) in sources.iter_mut().zip(&mut scores) {
-            match source {
-                PhaseSource::Tracker(_) => *source = tracker(),
-                PhaseSource::Learned(d) => d.reset(),
-            }
+            source.restart(tracker());
             for (t, obs) in demo.obs.rows().into_iter().enumerate() {
                 let obs = obs.to_vec();
                 let truth = (
@@ -222,6 +227,8 @@ pub enum PhaseSourceArg {
     Tracker,
     /// A learned detector (`--phase-model`).
     Learned,
+    /// The tracker's phase with the learned detector's active object (`--phase-model`).
+    Hybrid,
 }
 
 /// The phase-source options of commands that run an `obs+phase` policy.
@@ -231,16 +238,15 @@ pub struct PhaseSourceArgs {
     /// (an RL run whose base carries a detector uses it unless told `tracker`).
     #[arg(long, value_enum)]
     pub phase_source: Option<PhaseSourceArg>,
-    /// The detector of `--phase-source learned` (given alone it implies learned): a `wiresort
+    /// The detector of `--phase-source learned|hybrid` (given alone it implies learned): a `wiresort
     /// train phase` run dir. With `--phase-source tracker` it is only scored (`eval --phase-audit`).
-    #[arg(long, value_name = "RUN_DIR", required_if_eq("phase_source", "learned"))]
+    #[arg(long, value_name = "RUN_DIR", required_if_eq_any([("phase_source", "learned"), ("phase_source", "hybrid")]))]
     pub phase_model: Option<PathBuf>,
 }
 
 impl PhaseSourceArgs {
     /// The source asked for (`None`: the policy's own, i.e. the tracker or an attached detector).
-    pub fn spec(&self) -> Result<Option<wiresort_policy::PhaseSourceSpec>> {
-        use wiresort_policy::PhaseSourceSpec;
+    pub fn spec(&self) -> Result<Option<PhaseSourceSpec>> {
         Ok(match (self.phase_source, &self.phase_model) {
             (None, None) => None,
             (Some(PhaseSourceArg::Tracker), None) => Some(PhaseSourceSpec::Tracker),
@@ -254,9 +260,12 @@ impl PhaseSourceArgs {
                         wiresort_policy::phase_detector::DETECTOR_META
                     );
                 }
-                Some(PhaseSourceSpec::Learned(d.clone()))
+                Some(match self.phase_source {
+                    Some(PhaseSourceArg::Hybrid) => PhaseSourceSpec::Hybrid(d.clone()),
+                    _ => PhaseSourceSpec::Learned(d.clone()),
+                })
             }
-            (Some(PhaseSourceArg::Learned), None) => unreachable!("clap requires --phase-model"),
+            (Some(_), None) => anyhow::bail!("--phase-source learned|hybrid needs --phase-model RUN_DIR"),
         })
     }
 }
