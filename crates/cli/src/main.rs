@@ -195,12 +195,17 @@ impl TaskArgs {
         }
         if let Some(n) = self.sticks {
             let default_horizon = EnvConfig::default_horizon(cfg.task, cfg.sticks);
+            let default_clearance = EnvConfig::stick_goal_clearance(cfg.sticks);
             cfg.sticks = n;
             cfg.init_regions = None;
             cfg.goal_regions = None;
-            // The horizon scales with N unless a config file set its own.
+            // The horizon (and the sticks' goal clearance) scale with N unless a config file set
+            // its own.
             if cfg.horizon == default_horizon {
                 cfg.horizon = EnvConfig::default_horizon(cfg.task, n);
+            }
+            if cfg.task == wiresort_env::TaskKind::Sticks && cfg.goal_clearance == default_clearance {
+                cfg.goal_clearance = EnvConfig::stick_goal_clearance(n);
             }
         }
         cfg.validate()?;

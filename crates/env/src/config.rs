@@ -77,6 +77,11 @@ pub struct EnvConfig {
     pub min_stick_gap: f64,
     /// Smallest allowed distance between a stick's start and its goal (m).
     pub min_goal_distance: f64,
+    /// Smallest gap between a stick at reset and the goal pose of every other stick (m), so no
+    /// stick starts where another is to be placed; 0 (the default, left out of the JSON): no
+    /// such check, the study's layout.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub goal_clearance: f64,
     /// Run seed: resets of a `VecEnv` and of CLI commands derive from it.
     pub seed: u64,
     /// The wire task's settings (`task = "cables"`; `None` takes the defaults). The stick fields
@@ -103,10 +108,15 @@ impl Default for EnvConfig {
             goal_regions: None,
             min_stick_gap: 0.02,
             min_goal_distance: 0.08,
+            goal_clearance: 0.0,
             seed: 0,
             cables: None,
         }
     }
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 /// `base` with the top-level fields named in `overrides` replaced, through serde: a field `T` does
@@ -148,7 +158,20 @@ pub fn default_goal_region(i: usize, n: usize) -> Rect {
 impl EnvConfig {
     /// The default configuration for `sticks` sticks.
     pub fn for_sticks(sticks: usize) -> Self {
-        Self { sticks, horizon: Self::stick_horizon(sticks), ..Self::default() }
+        Self {
+            sticks,
+            horizon: Self::stick_horizon(sticks),
+            goal_clearance: Self::stick_goal_clearance(sticks),
+            ..Self::default()
+        }
+    }
+
+    /// [`EnvConfig::goal_clearance`] of the stick task for `sticks` sticks: none for one or two
+    /// (the study's layout); 2 cm for three and four, where a 20 cm stick starting across another
+    /// stick's goal band was the expert's main failure (N = 3: 80 % → 94 %, docs/results.md);
+    /// none from five on, where the default regions leave no start clear of every goal.
+    pub fn stick_goal_clearance(sticks: usize) -> f64 {
+        if (3..=4).contains(&sticks) { 0.02 } else { 0.0 }
     }
 
     /// Horizon of the stick task for `sticks` sticks (control steps): the study's 500 for one or
@@ -280,11 +303,14 @@ impl EnvConfig {
     pub fn from_json(text: &str) -> Result<Self, ConfigError> {
         let v: serde_json::Value =
             serde_json::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
-        let has_horizon = v.get("horizon").is_some();
+        let (has_horizon, has_clearance) = (v.get("horizon").is_some(), v.get("goal_clearance").is_some());
         let mut c: Self = serde_json::from_value(v).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        // Left out, the horizon and the goal clearance are the task's defaults for its N.
         if !has_horizon {
-            // Left out, the horizon is the task's default for its object count.
             c.horizon = Self::default_horizon(c.task, c.sticks);
+        }
+        if !has_clearance && c.task == TaskKind::Sticks {
+            c.goal_clearance = Self::stick_goal_clearance(c.sticks);
         }
         c.validate()?;
         Ok(c)
@@ -314,6 +340,7 @@ impl EnvConfig {
             ("yaw_weight", self.yaw_weight),
             ("min_stick_gap", self.min_stick_gap),
             ("min_goal_distance", self.min_goal_distance),
+            ("goal_clearance", self.goal_clearance),
             ("success_bonus", self.success_bonus),
         ] {
             if !(v.is_finite() && v >= 0.0) {
@@ -394,6 +421,10 @@ mod tests {
         assert_eq!(EnvConfig::from_json(r#"{"sticks": 4}"#).unwrap().horizon, 1000);
         assert_eq!(EnvConfig::from_json(r#"{"sticks": 3, "horizon": 500}"#).unwrap().horizon, 500);
         assert_eq!(EnvConfig::from_json(r#"{"task": "cables", "wires": 2}"#).unwrap().horizon, 400);
+        assert_eq!(EnvConfig::for_sticks(2).goal_clearance, 0.0, "the study's layout");
+        assert_eq!(EnvConfig::from_json(r#"{"sticks": 3}"#).unwrap().goal_clearance, 0.02);
+        let resolved = serde_json::to_value(EnvConfig::for_sticks(2)).unwrap();
+        assert!(resolved.get("goal_clearance").is_none(), "N ≤ 2 configs serialise as before");
         for n in 1..=MAX_STICKS {
             assert!(EnvConfig::stick_horizon(n + 1) >= EnvConfig::stick_horizon(n));
         }

@@ -57,7 +57,7 @@ pub fn sample_placement(config: &EnvConfig, seed: u64) -> Result<Placement, EnvE
 
     let mut rng = Rng::substream(seed, "sticks", &[]);
     let mut sticks: Vec<Pose> = Vec::with_capacity(config.sticks);
-    for (region, goal) in config.init_regions().iter().zip(&goals) {
+    for (i, (region, goal)) in config.init_regions().iter().zip(&goals).enumerate() {
         let mut tries = 0;
         let pose = loop {
             let p = Pose {
@@ -65,7 +65,12 @@ pub fn sample_placement(config: &EnvConfig, seed: u64) -> Result<Placement, EnvE
                 quat: yaw_quat(rng.range(region.yaw[0], region.yaw[1])),
             };
             let far_from_goal = planar_distance(&p.pos, &goal.pos) >= config.min_goal_distance;
-            if far_from_goal && sticks.iter().all(|s| stick_distance(s, &p) >= clearance) {
+            // Off (0) by default: then no draw is rejected for it, so resets are unchanged.
+            let clear_of_goals = config.goal_clearance <= 0.0
+                || goals.iter().enumerate().all(|(j, g)| {
+                    j == i || stick_distance(g, &p) >= 2.0 * STICK_RADIUS + config.goal_clearance
+                });
+            if far_from_goal && clear_of_goals && sticks.iter().all(|s| stick_distance(s, &p) >= clearance) {
                 break p;
             }
             tries += 1;
@@ -151,6 +156,13 @@ mod tests {
                 }
                 for (g, r) in p.goals.iter().zip(c.goal_regions()) {
                     assert!(g.pos[1] >= r.y[0] && g.pos[1] <= r.y[1]);
+                }
+                for (i, s) in p.sticks.iter().enumerate() {
+                    for (j, g) in p.goals.iter().enumerate() {
+                        if c.goal_clearance > 0.0 && i != j {
+                            assert!(stick_distance(s, g) >= 2.0 * STICK_RADIUS + c.goal_clearance, "n {n}");
+                        }
+                    }
                 }
             }
         }
