@@ -168,20 +168,22 @@ impl EnvConfig {
 
     /// [`EnvConfig::goal_clearance`] of the stick task for `sticks` sticks: none for one or two
     /// (the study's layout); 2 cm for three and four, where a 20 cm stick starting across another
-    /// stick's goal band was the expert's main failure (N = 3: 80 % → 94 %, docs/results.md);
-    /// none from five on, where the default regions leave no start clear of every goal.
+    /// stick's goal band was the expert's main failure (N = 3: 80 % → 94 %, N = 4: 56 % → 81 %,
+    /// docs/results.md); none from five on, where the default regions leave no start clear of
+    /// every goal.
     pub fn stick_goal_clearance(sticks: usize) -> f64 {
         if (3..=4).contains(&sticks) { 0.02 } else { 0.0 }
     }
 
     /// Horizon of the stick task for `sticks` sticks (control steps): the study's 500 for one or
     /// two sticks; from three on, 1.5× the expert's 99th-percentile successful episode length
-    /// measured without a horizon in the way (N = 3: 549 → 825, N = 4: 668 → 1000; about 170
-    /// more steps per further stick), as for wires (`docs/results.md`).
+    /// measured without a horizon in the way, in the N = 3–4 layout (`goal_clearance`): N = 3:
+    /// 549 → 825, N = 4: 699 → 1050, and 225 more steps per further stick, as for wires
+    /// (`docs/results.md`).
     pub fn stick_horizon(sticks: usize) -> usize {
         match sticks {
             0..=2 => 500,
-            n => 825 + 175 * (n - 3),
+            n => 825 + 225 * (n - 3),
         }
     }
 
@@ -418,7 +420,7 @@ mod tests {
         assert_eq!(EnvConfig::for_sticks(1).horizon, 500);
         assert_eq!(EnvConfig::for_sticks(2).horizon, 500, "the study's horizon");
         assert_eq!(EnvConfig::for_sticks(3).horizon, 825);
-        assert_eq!(EnvConfig::from_json(r#"{"sticks": 4}"#).unwrap().horizon, 1000);
+        assert_eq!(EnvConfig::from_json(r#"{"sticks": 4}"#).unwrap().horizon, 1050);
         assert_eq!(EnvConfig::from_json(r#"{"sticks": 3, "horizon": 500}"#).unwrap().horizon, 500);
         assert_eq!(EnvConfig::from_json(r#"{"task": "cables", "wires": 2}"#).unwrap().horizon, 400);
         assert_eq!(EnvConfig::for_sticks(2).goal_clearance, 0.0, "the study's layout");

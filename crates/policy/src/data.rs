@@ -25,19 +25,21 @@ fn invalid(e: impl std::fmt::Display) -> PolicyError {
     PolicyError::Invalid(e.to_string())
 }
 
+/// The demo `name` of `f`, which a mask of `f` lists (an error names the file if it is absent).
+pub fn masked_demo(f: &DemoFile, name: &str) -> Result<wiresort_dataset::Demo, PolicyError> {
+    let i = f.names().iter().position(|n| n == name).ok_or_else(|| {
+        PolicyError::Invalid(format!("{}: mask names {name}, which is not in /data", f.path().display()))
+    })?;
+    Ok(f.demo(i)?)
+}
+
 impl Split {
     /// Loads the demos `names` of `f`.
     pub fn load(f: &DemoFile, names: &[String], cond: Condition) -> Result<Self, PolicyError> {
         let sticks = f.meta().env_config.sticks;
         let mut s = Split { inputs: Vec::new(), actions: Vec::new(), phases: Vec::new() };
         for name in names {
-            let i = f.names().iter().position(|n| n == name).ok_or_else(|| {
-                PolicyError::Invalid(format!(
-                    "{}: mask names {name}, which is not in /data",
-                    f.path().display()
-                ))
-            })?;
-            let d = f.demo(i)?;
+            let d = masked_demo(f, name)?;
             let x = match cond {
                 Condition::Obs => d.obs.clone(),
                 Condition::ObsPhase => {

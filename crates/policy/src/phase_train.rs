@@ -69,13 +69,7 @@ impl EpisodeBatch {
     ) -> Result<(Self, Normalizer), PolicyError> {
         let mut demos = Vec::with_capacity(names.len());
         for name in names {
-            let i = f.names().iter().position(|n| n == name).ok_or_else(|| {
-                PolicyError::Invalid(format!(
-                    "{}: mask names {name}, which is not in /data",
-                    f.path().display()
-                ))
-            })?;
-            demos.push(f.demo(i)?);
+            demos.push(crate::data::masked_demo(f, name)?);
         }
         if demos.is_empty() {
             return Err(PolicyError::Invalid(format!("{}: the split is empty", f.path().display())));
