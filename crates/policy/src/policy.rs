@@ -51,14 +51,13 @@ pub struct InputPipeline {
     /// The checkpoint metadata.
     pub meta: CheckpointMeta,
     phase: Option<PhaseSource>,
-    detector: Option<PathBuf>,
     dir: PathBuf,
 }
 
 impl InputPipeline {
     /// The pipeline of the checkpoint in `dir`.
     pub fn new(meta: CheckpointMeta, dir: &Path) -> Self {
-        let mut p = Self { meta, phase: None, detector: None, dir: dir.to_path_buf() };
+        let mut p = Self { meta, phase: None, dir: dir.to_path_buf() };
         p.reset();
         p
     }
@@ -109,7 +108,6 @@ impl InputPipeline {
             d.check_layout(&self.meta.obs_layout)?;
         }
         self.phase = Some(p);
-        self.detector = source.detector().map(Path::to_path_buf);
         Ok(())
     }
 
@@ -123,11 +121,6 @@ impl InputPipeline {
             self.set_phase_source(&PhaseSourceSpec::Learned(attached))?;
         }
         Ok(())
-    }
-
-    /// The learned detector's directory, if the context comes from one.
-    pub fn detector(&self) -> Option<&Path> {
-        self.detector.as_deref()
     }
 
     fn layout_error(&self, got: usize) -> PolicyError {

@@ -10,8 +10,7 @@ use wiresort_dataset::DemoFile;
 use wiresort_oracle::{OracleConfig, OrderMode, Phase, PhaseTracker};
 use wiresort_policy::phase_detector::PhaseAccuracy;
 use wiresort_policy::{
-    PhaseArch, PhaseDetector, PhaseNetConfig, PhaseSource, PhaseSourceSpec, PhaseTrainConfig, TrainConfig,
-    train_phase,
+    PhaseArch, PhaseNetConfig, PhaseSource, PhaseSourceSpec, PhaseTrainConfig, TrainConfig, train_phase,
 };
 
 use super::learn::{DeviceArg, RunDir};
@@ -102,7 +101,9 @@ pub fn train(args: &TrainPhaseArgs) -> Result<()> {
     run.train(args.device, args.epochs, |device, on_epoch| {
         train_phase(&args.dataset, &args.out, &cfg, device, args.resume, on_epoch)
     })?;
-    let meta = PhaseDetector::load(&args.out, tch::Device::Cpu)?.meta().clone();
+    let meta: wiresort_policy::DetectorMeta = wiresort_policy::checkpoint::load_json(
+        &args.out.join(wiresort_policy::phase_detector::DETECTOR_META),
+    )?;
     println!(
         "validation accuracy (phase and active object, per step) {:.2} % at epoch {}",
         100.0 * meta.valid_accuracy,
