@@ -19,7 +19,7 @@ fn tiny(out: &Path, sticks: usize, order: OrderMode, demos: usize, workers: usiz
 
 fn tiny_on(out: &Path, env: EnvConfig, order: OrderMode, demos: usize, workers: usize) {
     let opts = CollectOptions {
-        oracle: OracleConfig::for_task(env.task),
+        oracle: OracleConfig::for_env(&env),
         env,
         order,
         demos,

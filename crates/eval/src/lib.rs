@@ -132,7 +132,7 @@ fn run_episode(worker: &mut Worker, index: usize, seed: u64) -> Result<EpisodeRe
         }
         RolloutLabels::default()
     });
-    let oracle_cfg = OracleConfig::for_task(cfg.task);
+    let oracle_cfg = OracleConfig::for_env(&cfg);
     let mut tracker = PhaseTracker::for_env(oracle_cfg.clone(), &cfg, None);
     let mut expert = match actor {
         Actor::Oracle(orders) => {

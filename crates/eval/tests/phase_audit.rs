@@ -11,7 +11,7 @@ use wiresort_oracle::{Expert, ObjectGeometry, OracleConfig, PhaseTracker, TaskVi
 fn the_ground_truth_of_an_expert_rollout_is_the_experts_labels() {
     let cfg = EnvConfig::for_sticks(2);
     let mut env = WireSortEnv::new(cfg.clone()).unwrap();
-    let oracle = OracleConfig::for_task(cfg.task);
+    let oracle = OracleConfig::for_env(&cfg);
     for (seed, order) in [(11u64, vec![1, 0]), (12, vec![0, 1])] {
         let mut obs = env.reset(seed).unwrap();
         let mut expert = Expert::for_episode(&order, &env);

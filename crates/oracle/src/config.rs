@@ -52,6 +52,13 @@ pub struct OracleConfig {
     /// (wires: moving one can drag another out of its slot). Off for sticks, whose datasets
     /// stay as recorded.
     pub recheck_placed: bool,
+    /// Largest slide (m) of the grasp point along a stick's axis away from its centre, used when
+    /// the open fingers would otherwise come down on another stick (`grasp_point`); 0 grasps at
+    /// the centre (the study's expert, and the default for N ≤ 2).
+    pub grasp_slide: f64,
+    /// Finger opening (m) to descend with where the full opening (`open_width`) finds no grasp
+    /// point clear of the other sticks; 0 never narrows.
+    pub crowded_open_width: f64,
     /// Attempts per stick before the expert gives up on it.
     pub max_attempts: usize,
     /// Standard deviation of Gaussian noise added to the executed arm action (DART-style data
@@ -65,8 +72,14 @@ impl OracleConfig {
     /// precise (the pads end 4.4 mm below the grip site and must straddle a 1.6 mm wire lying on
     /// the table: the grip site stops 4 mm above the wire's axis) and the carry lower (the rest of
     /// the wire hangs from the hand back to the clamp).
-    pub fn for_task(task: wiresort_env::TaskKind) -> Self {
-        match task {
+    ///
+    /// With three or more sticks the grasp slides along the stick to keep the fingers off its
+    /// neighbours (N ≤ 2 keeps the study's centre grasp, and its datasets their bytes).
+    pub fn for_env(env: &wiresort_env::EnvConfig) -> Self {
+        match env.task {
+            wiresort_env::TaskKind::Sticks if env.sticks >= 3 => {
+                Self { grasp_slide: 0.06, crowded_open_width: 0.04, ..Self::default() }
+            }
             wiresort_env::TaskKind::Sticks => Self::default(),
             wiresort_env::TaskKind::Cables => Self {
                 hover_height: 0.05,
@@ -112,6 +125,8 @@ impl Default for OracleConfig {
             carry_speed: 1.0,
             recheck_placed: false,
             open_width: 1.0,
+            grasp_slide: 0.0,
+            crowded_open_width: 0.0,
             action_noise: 0.0,
         }
     }

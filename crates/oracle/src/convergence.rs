@@ -37,7 +37,7 @@ fn config(segments: usize) -> EnvConfig {
 /// The expert's episode from reset `seed` on 2·`k` segments, replayed on `k`.
 pub fn grasp_and_drag_difference(k: usize, seed: u64) -> Result<ConvergenceRow, OracleError> {
     let fine_cfg = config(2 * k);
-    let oracle = OracleConfig::for_task(fine_cfg.task);
+    let oracle = OracleConfig::for_env(&fine_cfg);
     let mut fine = WireSortEnv::new(fine_cfg)?;
     let ep = run_expert(&mut fine, &PlannedEpisode { index: 0, seed, order: vec![0] }, &oracle)?;
     let mut coarse = WireSortEnv::new(config(k))?;

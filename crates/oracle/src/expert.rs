@@ -15,6 +15,8 @@ use crate::view::{ObjectGeometry, TaskView};
 const OPEN: f32 = -1.0;
 /// Gripper command: close.
 const CLOSE: f32 = 1.0;
+/// Fingers narrowed for a crowded grasp may be this much wider than asked (m) before closing.
+const NARROW_BAND: f64 = 0.01;
 
 /// One step of the expert.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -53,7 +55,7 @@ impl Expert {
 
     /// The expert of the task `env` configures, with that task's default thresholds.
     pub fn for_env(order: Vec<usize>, env: &wiresort_env::EnvConfig) -> Self {
-        Self::new(OracleConfig::for_task(env.task), order, ObjectGeometry::of(env))
+        Self::new(OracleConfig::for_env(env), order, ObjectGeometry::of(env))
     }
 
     /// The expert for the episode `env` was just reset to, handling the objects in `planned`
@@ -117,14 +119,11 @@ impl Expert {
         }
         // Offset of the grip site from the held stick's centre, kept while carrying.
         let held = [e[0] - st.pos[0], e[1] - st.pos[1]];
+        let g = self.fsm.grasp_point(v, s);
         let (target, yaw_err, grip) = match phase {
-            Phase::Approach => {
-                ([st.pos[0], st.pos[1], st.pos[2] + c.hover_height], self.fsm.grasp_yaw_error(v, s), OPEN)
-            }
-            Phase::Descend => {
-                ([st.pos[0], st.pos[1], st.pos[2] + c.grasp_height], self.fsm.grasp_yaw_error(v, s), OPEN)
-            }
-            Phase::Grasp => ([st.pos[0], st.pos[1], st.pos[2] + c.grasp_height], 0.0, CLOSE),
+            Phase::Approach => ([g[0], g[1], g[2] + c.hover_height], self.fsm.grasp_yaw_error(v, s), OPEN),
+            Phase::Descend => ([g[0], g[1], g[2] + c.grasp_height], self.fsm.grasp_yaw_error(v, s), OPEN),
+            Phase::Grasp => ([g[0], g[1], g[2] + c.grasp_height], 0.0, CLOSE),
             Phase::Lift => {
                 let xy = *self.grasp_xy.get_or_insert([e[0], e[1]]);
                 ([xy[0], xy[1], TABLE_TOP_Z + c.carry_height], 0.0, CLOSE)
@@ -141,8 +140,18 @@ impl Expert {
             Phase::Release => (e, 0.0, OPEN),
             Phase::Retreat => ([e[0], e[1], TABLE_TOP_Z + c.retreat_height + 0.01], 0.0, OPEN),
         };
-        // Open only as far as needed: fully open fingers reach 6.6 cm to either side.
-        let grip = if grip == OPEN && v.gripper_width >= c.open_width { 0.0 } else { grip };
+        // Open only as far as needed: fully open fingers reach 6.6 cm to either side. Where the
+        // grasp needs fingers narrower than they are (a crowded stick), close them part way.
+        let want = if matches!(phase, Phase::Approach | Phase::Descend) {
+            self.fsm.grasp_opening()
+        } else {
+            c.open_width
+        };
+        let grip = match grip {
+            OPEN if want < c.open_width && v.gripper_width > want + NARROW_BAND => CLOSE,
+            OPEN if v.gripper_width >= want => 0.0,
+            g => g,
+        };
         let tilt = v.tilt_correction();
         let limit =
             if matches!(phase, Phase::Lift | Phase::Transport | Phase::Place) { c.carry_speed } else { 1.0 };

@@ -13,6 +13,7 @@ use wiresort_sim::mjcf::TABLE_TOP_Z;
 use wiresort_sim::rotation::wrap_half_pi;
 
 use crate::config::OracleConfig;
+use crate::grasp_point::{GraspChoice, choose_grasp, point_on};
 use crate::phase::Phase;
 use crate::view::TaskView;
 
@@ -44,6 +45,8 @@ pub struct PhaseMachine {
     home_heading: Option<f64>,
     /// Grasp heading chosen at the start of the current approach (keeps the choice stable).
     grasp_ref: Option<f64>,
+    /// Grasp point and opening for the active stick, chosen with `grasp_ref`.
+    grasp: Option<GraspChoice>,
     prev_eef: Option<[f64; 3]>,
     /// Grip-site position when the current approach began.
     approach_origin: Option<[f64; 3]>,
@@ -70,6 +73,7 @@ impl PhaseMachine {
             attempts: vec![1; sticks],
             home_heading: None,
             grasp_ref: None,
+            grasp: None,
             prev_eef: None,
             approach_origin: None,
             approach_heading: None,
@@ -129,6 +133,35 @@ impl PhaseMachine {
         wrap_pi(self.grasp_heading(v, s) - v.finger_heading())
     }
 
+    /// Where the fingers close on stick `s` (m, world; the stick centre's height): its centre,
+    /// or slid along it clear of the other sticks (`OracleConfig::grasp_slide`; chosen once per
+    /// approach for the active stick).
+    pub fn grasp_point(&self, v: &TaskView, s: usize) -> [f64; 3] {
+        point_on(v, s, self.grasp_choice(v, s).offset)
+    }
+
+    /// Finger opening (m) to approach and descend on the active stick with: `open_width`, or
+    /// `crowded_open_width` where only that clears the neighbours.
+    pub fn grasp_opening(&self) -> f64 {
+        self.grasp.map_or(self.cfg.open_width, |g| g.opening)
+    }
+
+    fn grasp_choice(&self, v: &TaskView, s: usize) -> GraspChoice {
+        match self.grasp {
+            Some(g) if s == self.active => g,
+            _ => {
+                let c = &self.cfg;
+                let narrow = c.crowded_open_width;
+                let openings: &[f64] = if narrow > 0.0 && narrow < c.open_width {
+                    &[c.open_width, narrow]
+                } else {
+                    &[c.open_width]
+                };
+                choose_grasp(v, s, c.grasp_slide, openings)
+            }
+        }
+    }
+
     fn stick_placed(&self, v: &TaskView, s: usize) -> bool {
         let st = &v.sticks[s];
         let g = &v.goals[s];
@@ -149,7 +182,8 @@ impl PhaseMachine {
     fn infer_stick(&self, v: &TaskView) -> Option<usize> {
         let open: Vec<usize> = (0..v.sticks.len()).filter(|&s| !self.finished[s]).collect();
         let e = v.eef_pos;
-        let dist = |s: usize| dist_xy(&e, &v.sticks[s].pos);
+        let targets: Vec<[f64; 3]> = (0..v.sticks.len()).map(|s| self.grasp_point(v, s)).collect();
+        let dist = |s: usize| dist_xy(&e, &targets[s]);
         let nearest = open.iter().copied().min_by(|&a, &b| dist(a).total_cmp(&dist(b)))?;
         if dist(nearest) < 0.03 {
             return Some(nearest);
@@ -169,7 +203,7 @@ impl PhaseMachine {
             return Some(if gain(best) > 0.02 { best } else { nearest });
         }
         let cos = |s: usize| {
-            let q = v.sticks[s].pos;
+            let q = targets[s];
             let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
             (m[0] * dx + m[1] * dy) / (travelled * (dx * dx + dy * dy).sqrt().max(1e-9))
         };
@@ -181,6 +215,7 @@ impl PhaseMachine {
         self.steps_in_phase = 0;
         if phase == Phase::Approach {
             self.grasp_ref = None;
+            self.grasp = None;
             self.approach_origin = None;
             self.approach_heading = None;
         }
@@ -206,9 +241,13 @@ impl PhaseMachine {
         {
             self.active = s;
             self.grasp_ref = None;
+            self.grasp = None;
         }
         if self.grasp_ref.is_none() {
             self.grasp_ref = Some(self.grasp_heading(v, self.active));
+        }
+        if self.grasp.is_none() {
+            self.grasp = Some(self.grasp_choice(v, self.active));
         }
         let c = &self.cfg;
         let s = self.active;
@@ -218,7 +257,7 @@ impl PhaseMachine {
         let resting_z = v.geometry.resting_z;
         let next = match self.phase {
             Phase::Approach => {
-                let aligned = dist_xy(&e, &st.pos) < c.align_xy_tol
+                let aligned = dist_xy(&e, &self.grasp_point(v, s)) < c.align_xy_tol
                     && (e[2] - (st.pos[2] + c.hover_height)).abs() < c.hover_z_tol
                     && self.grasp_yaw_error(v, s).abs() < c.yaw_tol;
                 aligned.then_some(Phase::Descend)

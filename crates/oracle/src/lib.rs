@@ -14,6 +14,7 @@ pub mod episode;
 pub mod error;
 pub mod expert;
 pub mod fsm;
+pub mod grasp_point;
 pub mod order;
 pub mod phase;
 pub mod tracker;
@@ -30,4 +31,4 @@ pub use tracker::{PhaseTracker, context_one_hot};
 pub use view::{ObjectGeometry, TaskView};
 
 /// Version of the expert's behaviour, recorded in datasets; bump when actions change.
-pub const ORACLE_VERSION: &str = "1";
+pub const ORACLE_VERSION: &str = "2";

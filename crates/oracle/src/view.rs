@@ -4,7 +4,7 @@
 
 use wiresort_env::cable_layout::GRASP_FROM_TIP;
 use wiresort_env::{EnvConfig, ObsLayout, PrivilegedState, TaskKind};
-use wiresort_sim::mjcf::{STICK_RADIUS, TABLE_TOP_Z};
+use wiresort_sim::mjcf::{STICK_LENGTH, STICK_RADIUS, TABLE_TOP_Z};
 use wiresort_sim::rotation::{heading_of_x_axis, quat_to_matrix, wrap_half_pi, wrap_pi};
 
 use crate::error::OracleError;
@@ -25,6 +25,9 @@ pub struct ObjectGeometry {
     pub resting_z: f64,
     /// Diameter the fingers close on (m).
     pub diameter: f64,
+    /// Half the length of a stick's axis segment (m; the capsule's cylinder half-length); 0 for
+    /// a wire's grasp point, which has no rigid extent.
+    pub half_length: f64,
     /// Whether the object looks the same turned by π (a stick); a wire's end has a direction.
     pub half_turn_symmetric: bool,
     /// Placed: within this distance of the goal (m) ...
@@ -43,6 +46,7 @@ impl ObjectGeometry {
             TaskKind::Sticks => Self {
                 resting_z: TABLE_TOP_Z + STICK_RADIUS,
                 diameter: 2.0 * STICK_RADIUS,
+                half_length: STICK_LENGTH / 2.0 - STICK_RADIUS,
                 half_turn_symmetric: true,
                 pos_tol,
                 yaw_tol,
@@ -52,6 +56,7 @@ impl ObjectGeometry {
                 Self {
                     resting_z: TABLE_TOP_Z + r,
                     diameter: 2.0 * r,
+                    half_length: 0.0,
                     half_turn_symmetric: false,
                     pos_tol,
                     yaw_tol,

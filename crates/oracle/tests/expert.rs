@@ -72,7 +72,7 @@ fn a_bad_order_is_an_error() {
 fn the_expert_lays_wires_into_their_slots_and_the_tracker_follows_it() {
     for n in [1, 2] {
         let cfg = EnvConfig::for_cables(n);
-        let oracle = OracleConfig::for_task(cfg.task);
+        let oracle = OracleConfig::for_env(&cfg);
         let mut env = WireSortEnv::new(cfg).unwrap();
         for p in plan(OrderMode::Random, n, 3, 2) {
             let e = run_expert(&mut env, &p, &oracle).unwrap();
@@ -117,4 +117,22 @@ fn a_wire_pulled_taut_is_reported_and_slips_out_of_the_fingers() {
     // The inextensible wire does not follow: it stays within its free length and lies on the table.
     let w = &env.wires()[0];
     assert!(w.chord() < 0.35 && w.tip[2] < wiresort_sim::mjcf::TABLE_TOP_Z + 0.01, "{w:?}");
+}
+
+#[test]
+fn with_three_sticks_the_grasp_slides_clear_of_a_neighbour() {
+    // A reset of `oracle stats --sticks 3 --order random` (seed 0) on which the study's centre
+    // grasp lands the fingers on a neighbour three times over and gives up; sliding the grasp
+    // along the stick solves it, and the tracker finds the same grasp points from observations.
+    let cfg = EnvConfig::for_sticks(3);
+    let oracle = OracleConfig::for_env(&cfg);
+    assert!(oracle.grasp_slide > 0.0 && OracleConfig::for_env(&EnvConfig::for_sticks(2)).grasp_slide == 0.0);
+    let mut env = WireSortEnv::new(cfg).unwrap();
+    let p = PlannedEpisode { index: 0, seed: 4031044109141695889, order: vec![2, 0, 1] };
+    let centre = run_expert(&mut env, &p, &OracleConfig { grasp_slide: 0.0, ..oracle.clone() }).unwrap();
+    assert!(!centre.success);
+    let e = run_expert(&mut env, &p, &oracle).unwrap();
+    assert!(e.success, "failed after {} steps", e.len());
+    let agree = e.tracker_agreement(&env, &oracle, Some(e.order.clone())).unwrap();
+    assert!(agree > 0.99, "tracker agreement {agree}");
 }

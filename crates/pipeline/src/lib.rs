@@ -251,7 +251,7 @@ pub fn run(
         }
         let opts = CollectOptions {
             env: env.clone(),
-            oracle: OracleConfig { action_noise: c.action_noise, ..OracleConfig::for_task(env.task) },
+            oracle: OracleConfig { action_noise: c.action_noise, ..OracleConfig::for_env(&env) },
             order: c.order,
             demos: c.demos,
             seed: derive_seed(cfg.seed, "collect", &[]),

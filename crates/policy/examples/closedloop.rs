@@ -25,7 +25,7 @@ fn main() {
     let cfg = wiresort_policy::checkpoint::load_meta(&dir).expect("checkpoint").task();
     let mut p = load_policy(&dir, tch::Device::Cpu, &ObsLayout::for_config(&cfg)).expect("checkpoint");
     let mut env = WireSortEnv::new(cfg.clone()).expect("env");
-    let mut tracker = PhaseTracker::for_env(OracleConfig::for_task(cfg.task), &cfg, None);
+    let mut tracker = PhaseTracker::for_env(OracleConfig::for_env(&cfg), &cfg, None);
     let mut obs = env.reset(seed).expect("reset");
     p.reset(0);
     for t in 0..steps {

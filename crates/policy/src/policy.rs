@@ -74,7 +74,7 @@ impl InputPipeline {
         if task.task == TaskKind::Sticks {
             task.goal_yaw = self.meta.goal_yaw;
         }
-        PhaseTracker::for_env(OracleConfig::for_task(task.task), &task, self.meta.tracker_order.clone())
+        PhaseTracker::for_env(OracleConfig::for_env(&task), &task, self.meta.tracker_order.clone())
     }
 
     /// Restarts the phase source (the tracker, or what [`InputPipeline::set_phase_source`] set).

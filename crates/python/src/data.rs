@@ -49,7 +49,7 @@ pub fn collect(
     let env = parse_config(config_json)?;
     let order: OrderMode = parse_name("order", order)?;
     let opts = CollectOptions {
-        oracle: OracleConfig { action_noise, ..OracleConfig::for_task(env.task) },
+        oracle: OracleConfig { action_noise, ..OracleConfig::for_env(&env) },
         env,
         order,
         demos: episodes,

@@ -66,14 +66,14 @@ impl PhaseTracker {
     #[new]
     fn new(config_json: &str) -> PyResult<Self> {
         let cfg = parse_config(config_json)?;
-        let inner = wiresort_oracle::PhaseTracker::for_env(OracleConfig::for_task(cfg.task), &cfg, None);
+        let inner = wiresort_oracle::PhaseTracker::for_env(OracleConfig::for_env(&cfg), &cfg, None);
         Ok(Self { cfg, inner })
     }
 
     /// Forgets the episode.
     fn reset(&mut self) {
         self.inner =
-            wiresort_oracle::PhaseTracker::for_env(OracleConfig::for_task(self.cfg.task), &self.cfg, None);
+            wiresort_oracle::PhaseTracker::for_env(OracleConfig::for_env(&self.cfg), &self.cfg, None);
     }
 
     /// `(phase, active)` of the step whose observation is `obs` (float32 (D,)).

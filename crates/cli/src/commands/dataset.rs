@@ -101,7 +101,7 @@ pub fn run_collect(args: &CollectArgs) -> Result<()> {
     let run = &args.run;
     let env = run.task.load()?;
     let opts = CollectOptions {
-        oracle: OracleConfig { action_noise: args.action_noise, ..OracleConfig::for_task(env.task) },
+        oracle: OracleConfig { action_noise: args.action_noise, ..OracleConfig::for_env(&env) },
         env,
         order: run.order.into(),
         demos: run.episodes,

@@ -47,8 +47,8 @@ pub struct StatsArgs {
 }
 
 /// The task's expert config with the fields of the JSON object in `path` replaced.
-fn expert_config(task: wiresort_env::TaskKind, path: Option<&std::path::Path>) -> Result<OracleConfig> {
-    let base = OracleConfig::for_task(task);
+fn expert_config(env: &wiresort_env::EnvConfig, path: Option<&std::path::Path>) -> Result<OracleConfig> {
+    let base = OracleConfig::for_env(env);
     match path {
         Some(path) => super::overlay_json(base, path, "expert"),
         None => Ok(base),
@@ -86,7 +86,7 @@ pub fn stats(args: &StatsArgs) -> Result<()> {
     let expert = args.expert.as_deref();
     let args = &args.run;
     let env_cfg = args.task.load()?;
-    let oracle_cfg = expert_config(env_cfg.task, expert)?;
+    let oracle_cfg = expert_config(&env_cfg, expert)?;
     let mode: OrderMode = args.order.into();
     let plans = plan(mode, env_cfg.sticks, args.seed, args.episodes);
     let bar = episode_bar(plans.len());

@@ -143,7 +143,7 @@ pub fn accuracy(args: &PhaseAccuracyArgs) -> Result<()> {
     let m = f.meta();
     let env = m.env_config.clone();
     let order = (m.order_mode == OrderMode::Fixed.name()).then(|| (0..env.sticks).collect::<Vec<_>>());
-    let oracle = OracleConfig::for_task(env.task);
+    let oracle = OracleConfig::for_env(&env);
     let tracker = || PhaseTracker::for_env(oracle.clone(), &env, order.clone());
     let mut sources = vec![("tracker".to_string(), PhaseSource::Tracker(Box::new(tracker())))];
     for dir in &args.phase_model {
