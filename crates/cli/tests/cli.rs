@@ -373,12 +373,14 @@ fn a_trained_phase_detector_is_scored_and_feeds_an_obs_phase_policy() {
     }
     let eval = ["eval", "--checkpoint", bc, "--episodes", "1", "--json", "--phase-audit"];
     let v = stdout_json(&wiresort(&[&eval[..], &["--phase-model", det]].concat()));
-    assert!(v["phase_audit"]["learned"]["steps"].as_u64().unwrap() > 0, "{v}");
-    assert_eq!(v["phase_audit"]["learned"]["steps"], v["phase_audit"]["tracker"]["steps"]);
+    let audit = &v["phase_audit"]["events"];
+    assert!(audit["learned"]["steps"].as_u64().unwrap() > 0, "{v}");
+    assert_eq!(audit["learned"]["steps"], audit["tracker"]["steps"]);
+    assert_eq!(audit["learned"]["steps"], v["phase_audit"]["rules"]["learned"]["steps"]);
     let plain = stdout_json(&wiresort(&eval));
     assert!(
-        plain["phase_audit"]["learned"].is_null()
-            && plain["phase_audit"]["tracker"]["steps"].as_u64().unwrap() > 0
+        plain["phase_audit"]["events"]["learned"].is_null()
+            && plain["phase_audit"]["events"]["tracker"]["steps"].as_u64().unwrap() > 0
     );
     for (args, says) in [
         (

@@ -6,6 +6,7 @@
 //! Episodes run in parallel, one environment and one policy per worker, and the report does not
 //! depend on the number of workers.
 
+pub mod event_phases;
 pub mod phase_audit;
 
 use std::collections::BTreeMap;
@@ -149,15 +150,16 @@ fn run_episode(worker: &mut Worker, index: usize, seed: u64) -> Result<EpisodeRe
     let mut ret = 0.0;
     loop {
         let (phase, active) = tracker.update(&obs)?;
-        if let (Some(rec), Some(det)) = (labels.as_mut(), audit.as_mut()) {
-            let learned = det.as_mut().map(|d| d.update(&obs)).transpose()?;
-            rec.push(TaskView::from_privileged(&env.privileged(), geometry), (phase, active), learned);
-        }
         let action = match (&mut expert, &mut *actor) {
             (Some(e), _) => e.act(&env.privileged()).action,
             (None, Actor::Learned(p)) => wiresort_env::Action(p.act(&obs)?),
             (None, Actor::Oracle(_)) => unreachable!("an oracle actor always has an expert"),
         };
+        if let (Some(rec), Some(det)) = (labels.as_mut(), audit.as_mut()) {
+            let learned = det.as_mut().map(|d| d.update(&obs)).transpose()?;
+            let view = TaskView::from_privileged(&env.privileged(), geometry);
+            rec.push(view, action.0[6], (phase, active), learned);
+        }
         let step = env.step(&action)?;
         ret += step.reward;
         let done = step.done();

@@ -1,6 +1,6 @@
-//! The rollout ground truth of `phase_audit` is the expert's own labelling on the expert's
-//! rollouts, and an audited evaluation reports the tracker's agreement without changing the
-//! success numbers.
+//! The `rules` reference of `phase_audit` is the expert's own labelling on the expert's
+//! rollouts, the physical-event labels follow the same episode closely, and an audited
+//! evaluation reports the tracker's agreement without changing the success numbers.
 
 use wiresort_env::{EnvConfig, WireSortEnv};
 use wiresort_eval::phase_audit::RolloutLabels;
@@ -23,6 +23,7 @@ fn the_ground_truth_of_an_expert_rollout_is_the_experts_labels() {
             let step = expert.act(&state);
             rec.push(
                 TaskView::from_privileged(&state, ObjectGeometry::of(&cfg)),
+                step.action.0[6],
                 tracker.update(&obs).unwrap(),
                 None,
             );
@@ -35,11 +36,23 @@ fn the_ground_truth_of_an_expert_rollout_is_the_experts_labels() {
             obs = s.obs;
         }
         assert_eq!(rec.executed_order(), order, "the hindsight order is the order the expert followed");
-        assert_eq!(rec.ground_truth(&oracle), labels, "seed {seed}");
+        assert_eq!(rec.rule_labels(&oracle), labels, "seed {seed}");
         let audit = rec.audit(&oracle);
-        assert_eq!(audit.tracker.steps, labels.len());
-        assert!(audit.tracker.rate() > 0.9, "tracker {}", audit.tracker.rate());
-        assert!(audit.learned.is_none() && audit.hybrid.is_none());
+        assert_eq!(audit.rules.tracker.steps, labels.len());
+        assert!(audit.rules.tracker.rate() > 0.9, "tracker {}", audit.rules.tracker.rate());
+        assert!(audit.rules.learned.is_none() && audit.events.hybrid.is_none());
+        // The events see the same objects handled in the same order, and the same phases but
+        // for the boundaries (the expert's pauses at its hover point, its release count).
+        let ev = &audit.rules_vs_events;
+        assert!(ev.active + 3 >= ev.steps, "seed {seed}: the object switches with the expert's: {ev:?}");
+        assert!(ev.rate() > 0.8, "seed {seed}: expert labels vs events {}", ev.rate());
+        let events = rec.event_labels();
+        let sequence = |l: &[(wiresort_oracle::Phase, usize)]| {
+            let mut s: Vec<(wiresort_oracle::Phase, usize)> = l.to_vec();
+            s.dedup();
+            s
+        };
+        assert_eq!(sequence(&events), sequence(&labels), "seed {seed}: the same phase sequence");
     }
 }
 
@@ -53,6 +66,7 @@ fn an_audited_evaluation_reports_the_audit_and_the_same_numbers() {
     assert_eq!(plain.return_mean, audited.return_mean);
     assert!(plain.phase_audit.is_none());
     let a = audited.phase_audit.unwrap();
-    assert_eq!(a.tracker.steps, audited.per_episode.iter().map(|e| e.length).sum::<usize>());
-    assert!(a.tracker.rate() > 0.95, "{}", a.tracker.rate());
+    assert_eq!(a.rules.tracker.steps, audited.per_episode.iter().map(|e| e.length).sum::<usize>());
+    assert!(a.rules.tracker.rate() > 0.95, "{}", a.rules.tracker.rate());
+    assert_eq!(a.events.tracker.steps, a.rules.tracker.steps);
 }

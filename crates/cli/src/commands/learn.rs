@@ -599,17 +599,20 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
             println!("  failures by final phase: {:?}", report.failures_by_phase);
         }
         if let Some(a) = &report.phase_audit {
-            let learned = match (&a.learned, &a.hybrid) {
-                (Some(l), Some(h)) => {
-                    format!(", learned detector {:.2} %, hybrid {:.2} %", 100.0 * l.rate(), 100.0 * h.rate())
-                }
-                _ => String::new(),
-            };
-            println!(
-                "  phase labels vs ground truth over {} steps: tracker {:.2} %{learned}",
-                a.tracker.steps,
-                100.0 * a.tracker.rate()
-            );
+            for (name, scores) in [("physical events", &a.events), ("the expert's rules", &a.rules)] {
+                let learned = match (&scores.learned, &scores.hybrid) {
+                    (Some(l), Some(h)) => {
+                        format!(", learned detector {:.2} %, hybrid {:.2} %", 100.0 * l.rate(), 100.0 * h.rate())
+                    }
+                    _ => String::new(),
+                };
+                println!(
+                    "  phase labels vs {name} over {} steps: tracker {:.2} %{learned}",
+                    scores.tracker.steps,
+                    100.0 * scores.tracker.rate()
+                );
+            }
+            println!("  the expert's rules vs physical events: {:.2} %", 100.0 * a.rules_vs_events.rate());
         }
     }
     Ok(())
