@@ -194,23 +194,28 @@ impl TaskArgs {
             );
         }
         if let Some(n) = self.sticks {
-            let default_horizon = EnvConfig::default_horizon(cfg.task, cfg.sticks);
-            let default_clearance = EnvConfig::stick_goal_clearance(cfg.sticks);
-            cfg.sticks = n;
-            cfg.init_regions = None;
-            cfg.goal_regions = None;
-            // The horizon (and the sticks' goal clearance) scale with N unless a config file set
-            // its own.
-            if cfg.horizon == default_horizon {
-                cfg.horizon = EnvConfig::default_horizon(cfg.task, n);
-            }
-            if cfg.task == wiresort_env::TaskKind::Sticks && cfg.goal_clearance == default_clearance {
-                cfg.goal_clearance = EnvConfig::stick_goal_clearance(n);
-            }
+            cfg = with_object_count(cfg, n);
         }
         cfg.validate()?;
         Ok(cfg)
     }
+}
+
+/// `cfg` with `n` objects: the object regions re-derived, and the horizon (and the sticks' goal
+/// clearance) scaled with N unless they were set away from their defaults.
+pub fn with_object_count(mut cfg: EnvConfig, n: usize) -> EnvConfig {
+    let default_horizon = EnvConfig::default_horizon(cfg.task, cfg.sticks);
+    let default_clearance = EnvConfig::stick_goal_clearance(cfg.sticks);
+    cfg.sticks = n;
+    cfg.init_regions = None;
+    cfg.goal_regions = None;
+    if cfg.horizon == default_horizon {
+        cfg.horizon = EnvConfig::default_horizon(cfg.task, n);
+    }
+    if cfg.task == wiresort_env::TaskKind::Sticks && cfg.goal_clearance == default_clearance {
+        cfg.goal_clearance = EnvConfig::stick_goal_clearance(n);
+    }
+    cfg
 }
 
 /// Runs a wiresort command given as arguments (without the program name) in this process: how

@@ -132,11 +132,7 @@ pub fn event_labels(views: &[TaskView], grips: &[f32]) -> Vec<(Phase, usize)> {
             }
             Phase::Lift => {
                 let moved = ((o[0] - lift_xy[0]).powi(2) + (o[1] - lift_xy[1]).powi(2)).sqrt() > MOVED;
-                if dropped && !closing {
-                    Some(Phase::Approach)
-                } else {
-                    moved.then_some(Phase::Transport)
-                }
+                if dropped && !closing { Some(Phase::Approach) } else { moved.then_some(Phase::Transport) }
             }
             Phase::Transport => {
                 if to_goal(v, s) <= v.geometry.pos_tol && height < top - LOWERED {

@@ -83,7 +83,13 @@ pub struct RolloutLabels {
 impl RolloutLabels {
     /// Records one step: the view before it, the gripper command executed (> 0 closes) and each
     /// source's labels.
-    pub fn push(&mut self, view: TaskView, grip: f32, tracker: (Phase, usize), learned: Option<(Phase, usize)>) {
+    pub fn push(
+        &mut self,
+        view: TaskView,
+        grip: f32,
+        tracker: (Phase, usize),
+        learned: Option<(Phase, usize)>,
+    ) {
         self.views.push(view);
         self.grips.push(grip);
         self.tracker.push(tracker);
@@ -137,6 +143,10 @@ impl RolloutLabels {
             learned: (!self.learned.is_empty()).then(|| score(&self.learned, truth)),
             hybrid: (!hybrid.is_empty()).then(|| score(&hybrid, truth)),
         };
-        PhaseAudit { events: sources(&events), rules: sources(&rules), rules_vs_events: score(&rules, &events) }
+        PhaseAudit {
+            events: sources(&events),
+            rules: sources(&rules),
+            rules_vs_events: score(&rules, &events),
+        }
     }
 }

@@ -39,18 +39,27 @@ pub struct BcConfig {
     pub obs_noise: f64,
 }
 
-/// MLP-BC as an [`Objective`]: inputs (N, D') and targets (N, 7), both normalised, on the device.
-struct BcObjective {
-    vs: nn::VarStore,
-    net: Mlp,
+/// The samples of one dataset: inputs (S, D') and targets (S, 7) of training and validation,
+/// normalised, on the device. An object-set policy trains on datasets of several object counts,
+/// one group each (D' differs between groups).
+struct Group {
     x: Tensor,
     y: Tensor,
     xv: Tensor,
     yv: Tensor,
+    /// Observation-noise augmentation: the observation columns.
+    obs_cols: usize,
+}
+
+/// MLP-BC as an [`Objective`] over the groups' training samples, indexed group after group.
+struct BcObjective {
+    vs: nn::VarStore,
+    net: Mlp,
+    groups: Vec<Group>,
     /// Dropout of the `obs+phase` one-hots.
     context: ContextDropout,
-    /// Observation-noise augmentation: std (normalised units) and the observation columns.
-    obs_noise: (f64, usize),
+    /// Observation-noise std (normalised units).
+    obs_noise: f64,
     meta: CheckpointMeta,
 }
 
@@ -80,23 +89,49 @@ impl Objective for BcObjective {
     }
 
     fn samples(&self) -> usize {
-        self.x.size()[0] as usize
+        self.groups.iter().map(|g| g.x.size()[0] as usize).sum()
     }
 
+    /// The mean squared error over the batch `idx`; with several groups, each group's samples go
+    /// through the network together and the errors are weighted by their share of the batch.
     fn loss(&mut self, idx: &Tensor, noise: &mut Rng) -> Tensor {
-        let x = self.context.apply(&self.x.index_select(0, idx), noise);
-        let x = add_obs_noise(&x, self.obs_noise, noise);
-        let y = self.y.index_select(0, idx);
-        self.net.forward(&x).mse_loss(&y, tch::Reduction::Mean)
+        if let [g] = &self.groups[..] {
+            let x = self.context.apply(&g.x.index_select(0, idx), noise);
+            let x = add_obs_noise(&x, (self.obs_noise, g.obs_cols), noise);
+            return self.net.forward(&x).mse_loss(&g.y.index_select(0, idx), tch::Reduction::Mean);
+        }
+        let total = idx.size()[0] as f64;
+        let mut loss: Option<Tensor> = None;
+        let mut start = 0i64;
+        for g in &self.groups {
+            let n = g.x.size()[0];
+            let mine = idx.masked_select(&idx.ge(start).logical_and(&idx.lt(start + n))) - start;
+            start += n;
+            let k = mine.size()[0];
+            if k == 0 {
+                continue;
+            }
+            let x = add_obs_noise(&g.x.index_select(0, &mine), (self.obs_noise, g.obs_cols), noise);
+            let part = self.net.forward(&x).mse_loss(&g.y.index_select(0, &mine), tch::Reduction::Mean)
+                * (k as f64 / total);
+            loss = Some(match loss {
+                Some(l) => l + part,
+                None => part,
+            });
+        }
+        loss.expect("a non-empty batch")
     }
 
     fn valid_loss(&mut self) -> f64 {
+        let total: i64 = self.groups.iter().map(|g| g.xv.size()[0]).sum();
         tch::no_grad(|| {
-            self.net
-                .forward(&self.xv)
-                .mse_loss(&self.yv, tch::Reduction::Mean)
-                .to_kind(Kind::Double)
-                .double_value(&[])
+            self.groups
+                .iter()
+                .map(|g| {
+                    let l = self.net.forward(&g.xv).mse_loss(&g.yv, tch::Reduction::Mean);
+                    l.to_kind(Kind::Double).double_value(&[]) * g.xv.size()[0] as f64 / total as f64
+                })
+                .sum()
         })
     }
 
@@ -115,6 +150,52 @@ pub fn train_bc(
     resume: bool,
     on_epoch: &mut dyn FnMut(&EpochMetrics) -> ControlFlow<()>,
 ) -> Result<TrainReport, PolicyError> {
+    train_bc_on(&[dataset], run_dir, cfg, device, resume, on_epoch)
+}
+
+/// Errors unless the datasets `files` can train one policy of `cfg`: one dataset, or an
+/// object-set MLP (`object_set`, `obs` conditioning) over datasets of one task whose
+/// observations differ only in their object count.
+fn check_datasets(files: &[DemoFile], cfg: &BcConfig) -> Result<(), PolicyError> {
+    let Some((first, rest)) = files.split_first() else {
+        return Err(PolicyError::Invalid("no dataset to train on".into()));
+    };
+    if rest.is_empty() {
+        return Ok(());
+    }
+    if !cfg.mlp.object_set || cfg.mlp.object_encoder.is_none() || cfg.condition != Condition::Obs {
+        return Err(PolicyError::Invalid(format!(
+            "{} datasets given: only an object-set MLP (--object-set, `obs` conditioning) trains on several",
+            files.len()
+        )));
+    }
+    let shape = |f: &DemoFile| {
+        let m = f.meta();
+        let b = m.obs_layout.object_blocks();
+        (m.env_config.task, b.start, b.size)
+    };
+    for f in rest {
+        if shape(f) != shape(first) {
+            return Err(PolicyError::Invalid(format!(
+                "{} and {} hold different tasks or object layouts: an object-set policy trains on one task at any N",
+                first.path().display(),
+                f.path().display()
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// [`train_bc`] on several datasets (an object-set policy over several object counts; the
+/// checkpoint records the first dataset's task and layout).
+pub fn train_bc_on(
+    datasets: &[&Path],
+    run_dir: &Path,
+    cfg: &BcConfig,
+    device: Device,
+    resume: bool,
+    on_epoch: &mut dyn FnMut(&EpochMetrics) -> ControlFlow<()>,
+) -> Result<TrainReport, PolicyError> {
     cfg.train.validate()?;
     if !(cfg.obs_noise.is_finite() && cfg.obs_noise >= 0.0) {
         return Err(PolicyError::Invalid(format!(
@@ -122,39 +203,75 @@ pub fn train_bc(
             cfg.obs_noise
         )));
     }
-    let f = DemoFile::open(dataset)?;
-    let (train, valid) = Split::train_valid(&f, cfg.condition)?;
-    let (xt, yt) = (train.flat_inputs()?, train.flat_actions()?);
-    let (input_norm, context) =
-        cfg.context.fit(cfg.condition, xt.view(), cfg.norm, f.meta().env_config.sticks)?;
+    if cfg.mlp.object_set && (cfg.mlp.object_encoder.is_none() || cfg.condition != Condition::Obs) {
+        return Err(PolicyError::Invalid(
+            "an object-set MLP needs an object encoder (--object-encoder) and `obs` conditioning".into(),
+        ));
+    }
+    let files = datasets.iter().map(|d| DemoFile::open(d)).collect::<Result<Vec<_>, _>>()?;
+    check_datasets(&files, cfg)?;
+    let f = &files[0];
+    let mut splits = Vec::with_capacity(files.len());
+    for file in &files {
+        let (train, valid) = Split::train_valid(file, cfg.condition)?;
+        splits.push((
+            train.flat_inputs()?,
+            train.flat_actions()?,
+            valid.flat_inputs()?,
+            valid.flat_actions()?,
+        ));
+    }
+    let blocks = f.meta().obs_layout.object_blocks();
+    let (input_norm, context) = if cfg.mlp.object_set {
+        let inputs: Vec<_> = splits.iter().map(|s| s.0.view()).collect();
+        let norm = Normalizer::fit_set(cfg.norm, &inputs, blocks.start, blocks.size);
+        (norm, cfg.context.fit(cfg.condition, splits[0].0.view(), cfg.norm, blocks.count)?.1)
+    } else {
+        cfg.context.fit(cfg.condition, splits[0].0.view(), cfg.norm, f.meta().env_config.sticks)?
+    };
+    let actions: Vec<_> = splits.iter().map(|s| s.1.view()).collect();
+    let yt =
+        ndarray::concatenate(ndarray::Axis(0), &actions).map_err(|e| PolicyError::Invalid(e.to_string()))?;
     // The tanh head outputs (−1, 1): actions are always mapped onto that range (min/max);
     // `norm` selects the input normalisation.
     let action_norm = Normalizer::fit(NormKind::Minmax, yt.view());
     let (vs, net) = cfg.train.seeded_init(|| {
         let vs = nn::VarStore::new(device);
-        let blocks = Some(f.meta().obs_layout.object_blocks());
-        let net = Mlp::with_objects(&vs.root(), xt.ncols(), 7, &cfg.mlp, blocks);
+        let net = Mlp::with_objects(&vs.root(), splits[0].0.ncols(), 7, &cfg.mlp, Some(blocks));
         (vs, net)
     });
-    let meta = CheckpointMeta::new(
+    let mut meta = CheckpointMeta::new(
         ModelConfig::MlpBc(cfg.mlp.clone()),
         cfg.condition,
         input_norm,
         action_norm,
-        &f,
+        f,
         yt.view(),
     )?;
-    let mut obj = BcObjective {
-        x: normalized_tensor(&xt, &meta.input_norm, device),
-        y: normalized_tensor(&yt, &meta.action_norm, device),
-        xv: normalized_tensor(&valid.flat_inputs()?, &meta.input_norm, device),
-        yv: normalized_tensor(&valid.flat_actions()?, &meta.action_norm, device),
-        vs,
-        net,
-        context,
-        obs_noise: (cfg.obs_noise, f.meta().obs_layout.dim()),
-        meta,
-    };
+    for other in &files[1..] {
+        let path = other.path();
+        meta.also_datasets.push((path.display().to_string(), crate::checkpoint::fingerprint(path)?));
+    }
+    let groups = files
+        .iter()
+        .zip(&splits)
+        .map(|(file, (xt, yt, xv, yv))| {
+            let n = file.meta().obs_layout.sticks();
+            let norm = if cfg.mlp.object_set {
+                meta.input_norm.for_objects(blocks.start, n)
+            } else {
+                meta.input_norm.clone()
+            };
+            Group {
+                x: normalized_tensor(xt, &norm, device),
+                y: normalized_tensor(yt, &meta.action_norm, device),
+                xv: normalized_tensor(xv, &norm, device),
+                yv: normalized_tensor(yv, &meta.action_norm, device),
+                obs_cols: file.meta().obs_layout.dim(),
+            }
+        })
+        .collect();
+    let mut obj = BcObjective { groups, vs, net, context, obs_noise: cfg.obs_noise, meta };
     let config = serde_json::to_value(cfg).map_err(|e| PolicyError::Invalid(e.to_string()))?;
     fit(run_dir, &cfg.train, &config, &mut obj, resume, on_epoch)
 }

@@ -61,6 +61,10 @@ pub struct CheckpointMeta {
     pub dataset: String,
     /// FNV-1a 64 fingerprint of the dataset file's bytes.
     pub dataset_fingerprint: String,
+    /// Further datasets trained on together with `dataset` (an object-set policy over several
+    /// object counts): path and fingerprint of each.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub also_datasets: Vec<(String, String)>,
     /// Epoch the weights are from.
     pub epoch: usize,
     /// Validation loss at that epoch.
@@ -94,6 +98,7 @@ impl CheckpointMeta {
                 .then(|| (0..m.env_config.sticks).collect()),
             dataset: f.path().display().to_string(),
             dataset_fingerprint: fingerprint(f.path())?,
+            also_datasets: Vec::new(),
             epoch: 0,
             valid_loss: f64::INFINITY,
             wiresort_version: env!("CARGO_PKG_VERSION").to_string(),
@@ -102,6 +107,11 @@ impl CheckpointMeta {
 }
 
 impl CheckpointMeta {
+    /// Whether the policy is an object-set MLP (one network for any number of objects).
+    pub fn object_set(&self) -> bool {
+        matches!(&self.model, ModelConfig::MlpBc(m) if m.object_set)
+    }
+
     /// The task the policy was trained on (older checkpoints: the default task of its layout).
     pub fn task(&self) -> wiresort_env::EnvConfig {
         self.env.clone().unwrap_or_else(|| wiresort_env::EnvConfig::for_layout(&self.obs_layout))

@@ -29,7 +29,7 @@ pub mod phase_train;
 pub mod policy;
 pub mod unet;
 
-pub use bc::{BcConfig, train_bc};
+pub use bc::{BcConfig, train_bc, train_bc_on};
 pub use checkpoint::CheckpointMeta;
 pub use chunks::ChunkConfig;
 pub use condition::{Condition, ContextTraining};

@@ -7,6 +7,11 @@
 //! every object) maps each object to (B, N, E), and the trunk sees
 //! `[proprio, object 0 … object N−1 encodings, rest]` (B, P + N·E + R), so it still knows which
 //! object is which.
+//!
+//! With `object_set` as well, the encodings are pooled instead of concatenated — attention with
+//! a query from the proprioception (B, E) beside a max over the objects (B, E) — so the trunk
+//! sees (B, P + 2E) whatever N is and one network runs at any number of objects (`obs`
+//! conditioning only: the `obs+phase` one-hots are N-wide).
 
 use serde::{Deserialize, Serialize};
 use tch::{Tensor, nn, nn::Module};
@@ -21,11 +26,15 @@ pub struct MlpConfig {
     /// Widths of the shared per-object encoder (none: the flat input feeds the trunk).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub object_encoder: Option<Vec<usize>>,
+    /// Pool the object encodings (attention and max over objects) instead of concatenating them:
+    /// the network then takes any number of objects (needs `object_encoder`).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub object_set: bool,
 }
 
 impl Default for MlpConfig {
     fn default() -> Self {
-        Self { hidden: vec![256, 256, 256], object_encoder: None }
+        Self { hidden: vec![256, 256, 256], object_encoder: None, object_set: false }
     }
 }
 
@@ -34,20 +43,38 @@ impl Default for MlpConfig {
 struct ObjectEncoder {
     blocks: ObjectBlocks,
     layers: Vec<nn::Linear>,
+    /// Set pooling: the attention query from the proprioception (P → E).
+    query: Option<nn::Linear>,
 }
 
 impl ObjectEncoder {
-    /// (B, D') → (B, P + N·E + R).
+    /// Width E of one object's encoding.
+    fn width(&self) -> usize {
+        self.layers.last().map_or(self.blocks.size, |l| l.ws.size()[0] as usize)
+    }
+
+    /// (B, D') → (B, P + N·E + R); with set pooling (B, P + N'·S) → (B, P + 2E) for any N'.
     fn forward(&self, x: &Tensor) -> Tensor {
         let ObjectBlocks { start, size, count } = self.blocks;
         let (b, d) = (x.size()[0], x.size()[1]);
+        let count = if self.query.is_some() { (d as usize - start) / size } else { count };
         let end = (start + size * count) as i64;
         let mut h = x.narrow(1, start as i64, end - start as i64).reshape([b, count as i64, size as i64]);
         for l in &self.layers {
             h = l.forward(&h).relu();
         }
-        let encoded = h.reshape([b, -1]);
-        Tensor::cat(&[x.narrow(1, 0, start as i64), encoded, x.narrow(1, end, d - end)], 1)
+        let proprio = x.narrow(1, 0, start as i64);
+        match &self.query {
+            None => Tensor::cat(&[proprio, h.reshape([b, -1]), x.narrow(1, end, d - end)], 1),
+            Some(q) => {
+                // (B, N, E) · (B, E, 1) → (B, N) attention weights over the objects.
+                let key = q.forward(&proprio).unsqueeze(2);
+                let w = (h.matmul(&key).squeeze_dim(2) / (self.width() as f64).sqrt()).softmax(1, h.kind());
+                let attended = (h.shallow_clone() * w.unsqueeze(2)).sum_dim_intlist(1, false, h.kind());
+                let (max, _) = h.max_dim(1, false);
+                Tensor::cat(&[proprio, attended, max], 1)
+            }
+        }
     }
 }
 
@@ -84,15 +111,17 @@ impl Mlp {
             (Some(widths), Some(blocks)) if blocks.count > 0 && !widths.is_empty() => {
                 let mut dims = vec![blocks.size];
                 dims.extend(widths);
-                Some(ObjectEncoder { blocks, layers: linears(path, "e", &dims) })
+                let width = *widths.last().expect("non-empty") as i64;
+                let query = cfg
+                    .object_set
+                    .then(|| nn::linear(path / "q", blocks.start as i64, width, Default::default()));
+                Some(ObjectEncoder { blocks, layers: linears(path, "e", &dims), query })
             }
             _ => None,
         };
         let trunk_in = match &objects {
-            Some(o) => {
-                let width = o.layers.last().map_or(o.blocks.size, |l| l.ws.size()[0] as usize);
-                input - o.blocks.size * o.blocks.count + width * o.blocks.count
-            }
+            Some(o) if o.query.is_some() => o.blocks.start + 2 * o.width(),
+            Some(o) => input - o.blocks.size * o.blocks.count + o.width() * o.blocks.count,
             None => input,
         };
         let mut dims = vec![trunk_in];
@@ -127,7 +156,7 @@ mod tests {
         tch::manual_seed(0);
         let vs = nn::VarStore::new(Device::Cpu);
         let blocks = ObjectBlocks { start: 2, size: 3, count: 2 };
-        let cfg = MlpConfig { hidden: vec![8], object_encoder: Some(vec![4]) };
+        let cfg = MlpConfig { hidden: vec![8], object_encoder: Some(vec![4]), object_set: false };
         // 2 proprio + 2 objects × 3 + 1 context value.
         let net = Mlp::with_objects(&vs.root(), 9, 7, &cfg, Some(blocks));
         let names: Vec<String> = vs.variables().into_keys().collect();
@@ -145,5 +174,27 @@ mod tests {
         let e = o.forward(&x);
         let es = o.forward(&swapped);
         assert!(e.narrow(1, 2, 4).allclose(&es.narrow(1, 6, 4), 1e-6, 1e-6, false));
+    }
+
+    #[test]
+    fn the_object_set_runs_at_any_count_and_ignores_the_objects_order() {
+        tch::manual_seed(0);
+        let vs = nn::VarStore::new(Device::Cpu);
+        // Trained with 2 objects of 3 values behind 2 proprioceptive values.
+        let blocks = ObjectBlocks { start: 2, size: 3, count: 2 };
+        let cfg = MlpConfig { hidden: vec![8], object_encoder: Some(vec![4]), object_set: true };
+        let net = Mlp::with_objects(&vs.root(), 8, 7, &cfg, Some(blocks));
+        // The trunk sees 2 + 2·4 values whatever the count; the query maps 2 → 4.
+        assert_eq!(vs.variables()["l0.weight"].size(), vec![8, 10]);
+        assert_eq!(vs.variables()["q.weight"].size(), vec![4, 2]);
+        for n in [1, 2, 4] {
+            let x = Tensor::randn([5, 2 + 3 * n], (Kind::Float, Device::Cpu));
+            let y = net.forward(&x);
+            assert_eq!(y.size(), vec![5, 7]);
+            // Reversing the objects' order gives the same action.
+            let mut parts = vec![x.narrow(1, 0, 2)];
+            parts.extend((0..n as i64).rev().map(|k| x.narrow(1, 2 + 3 * k, 3)));
+            assert!(y.allclose(&net.forward(&Tensor::cat(&parts, 1)), 1e-5, 1e-5, false), "n = {n}");
+        }
     }
 }

@@ -56,6 +56,42 @@ impl Normalizer {
         Self { kind, shift, scale }
     }
 
+    /// Fits an object-set normaliser of dimension `start + size` to row groups of any object
+    /// count: the first `start` columns per dimension, then one block of `size` columns fitted to
+    /// every object block of every row (the objects share their statistics, so the normaliser
+    /// serves any N through [`Normalizer::for_objects`]). `groups`: (T_g, start + N_g·size).
+    pub fn fit_set(kind: NormKind, groups: &[ArrayView2<f32>], start: usize, size: usize) -> Self {
+        let proprio: Vec<ArrayView2<f32>> =
+            groups.iter().map(|g| g.slice(ndarray::s![.., ..start])).collect();
+        let mut blocks = Vec::new();
+        for g in groups {
+            for row in g.rows() {
+                blocks.extend(row.iter().skip(start).copied());
+            }
+        }
+        let blocks = ndarray::Array2::from_shape_vec((blocks.len() / size.max(1), size), blocks)
+            .expect("whole object blocks");
+        let head =
+            Self::fit(kind, ndarray::concatenate(ndarray::Axis(0), &proprio).expect("same width").view());
+        let block = Self::fit(kind, blocks.view());
+        Self { kind, shift: [head.shift, block.shift].concat(), scale: [head.scale, block.scale].concat() }
+    }
+
+    /// The normaliser for `count` objects of an object-set normaliser (dimension `start + size`,
+    /// [`Normalizer::fit_set`]): its object block repeated.
+    pub fn for_objects(&self, start: usize, count: usize) -> Self {
+        let mut n = Self {
+            kind: self.kind,
+            shift: self.shift[..start].to_vec(),
+            scale: self.scale[..start].to_vec(),
+        };
+        for _ in 0..count {
+            n.shift.extend_from_slice(&self.shift[start..]);
+            n.scale.extend_from_slice(&self.scale[start..]);
+        }
+        n
+    }
+
     /// Leaves the columns `cols` as they are (shift 0, scale 1), e.g. 0/1 one-hots.
     pub fn pass_through(&mut self, cols: std::ops::Range<usize>) {
         for j in cols {
@@ -122,5 +158,20 @@ mod tests {
         let mut x = [3.0f32, 1.0, 0.0];
         n.normalize(&mut x);
         assert_eq!(x, [0.0, 1.0, 0.0]);
+    }
+
+    #[test]
+    fn an_object_set_normaliser_shares_the_objects_statistics_across_counts() {
+        // Two proprioceptive columns, objects of one column: one row group with 1 object, one
+        // with 2.
+        let one = array![[0.0f32, 10.0, 1.0], [2.0, 10.0, 3.0]];
+        let two = array![[4.0f32, 10.0, 5.0, 7.0]];
+        let n = Normalizer::fit_set(NormKind::Zscore, &[one.view(), two.view()], 2, 1);
+        assert_eq!(n.dim(), 3);
+        // Proprio column 0 over 3 rows: mean 2; the objects {1, 3, 5, 7}: mean 4.
+        assert!((n.shift[0] - 2.0).abs() < 1e-6 && (n.shift[2] - 4.0).abs() < 1e-6, "{n:?}");
+        let four = n.for_objects(2, 4);
+        assert_eq!(four.dim(), 6);
+        assert!(four.shift[2..].iter().all(|&s| s == n.shift[2]) && four.scale[5] == n.scale[2]);
     }
 }

@@ -52,12 +52,14 @@ pub struct InputPipeline {
     pub meta: CheckpointMeta,
     phase: Option<PhaseSource>,
     dir: PathBuf,
+    /// An object-set policy's input normaliser for the object count last seen.
+    set_norm: Option<(usize, crate::normalizer::Normalizer)>,
 }
 
 impl InputPipeline {
     /// The pipeline of the checkpoint in `dir`.
     pub fn new(meta: CheckpointMeta, dir: &Path) -> Self {
-        let mut p = Self { meta, phase: None, dir: dir.to_path_buf() };
+        let mut p = Self { meta, phase: None, dir: dir.to_path_buf(), set_norm: None };
         p.reset();
         p
     }
@@ -132,17 +134,40 @@ impl InputPipeline {
         }
     }
 
-    /// Errors unless the policy was trained on observations of `layout`.
+    /// Errors unless the policy was trained on observations of `layout` (an object-set policy:
+    /// of its task at any object count).
     pub fn check_layout(&self, layout: &wiresort_env::ObsLayout) -> Result<(), PolicyError> {
-        if *layout != self.meta.obs_layout {
+        let same = if self.meta.object_set() {
+            let (a, b) = (layout.object_blocks(), self.meta.obs_layout.object_blocks());
+            layout.is_wires() == self.meta.obs_layout.is_wires() && a.start == b.start && a.size == b.size
+        } else {
+            *layout == self.meta.obs_layout
+        };
+        if !same {
             return Err(self.layout_error(layout.dim()));
         }
         Ok(())
     }
 
+    /// The object count of an object-set policy's observation `obs` (D = P + N·S, N ≥ 1).
+    fn object_count(&self, obs: &[f32]) -> Option<usize> {
+        let b = self.meta.obs_layout.object_blocks();
+        (obs.len() > b.start && (obs.len() - b.start) % b.size == 0).then(|| (obs.len() - b.start) / b.size)
+    }
+
     /// The normalised network input (D') for `obs` (D), updating the phase tracker: call once
     /// per control step, in order.
     pub fn input(&mut self, obs: &[f32]) -> Result<Vec<f32>, PolicyError> {
+        if self.meta.object_set() {
+            let n = self.object_count(obs).ok_or_else(|| self.layout_error(obs.len()))?;
+            if self.set_norm.as_ref().is_none_or(|(m, _)| *m != n) {
+                let start = self.meta.obs_layout.object_blocks().start;
+                self.set_norm = Some((n, self.meta.input_norm.for_objects(start, n)));
+            }
+            let mut x = obs.to_vec();
+            self.set_norm.as_ref().expect("set above").1.normalize(&mut x);
+            return Ok(x);
+        }
         if obs.len() != self.meta.obs_layout.dim() {
             return Err(self.layout_error(obs.len()));
         }

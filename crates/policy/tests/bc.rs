@@ -149,3 +149,45 @@ fn context_options_reach_the_checkpoint_and_change_training() {
     assert!(e.contains("context dropout"), "{e}");
     std::fs::remove_dir_all(d).ok();
 }
+
+#[test]
+fn an_object_set_policy_trains_on_two_counts_and_acts_at_a_third() {
+    let d = dir("object-set");
+    let (d1, d2) = (d.join("one"), d.join("two"));
+    std::fs::create_dir_all(&d1).unwrap();
+    std::fs::create_dir_all(&d2).unwrap();
+    let (one, two) = (dataset(&d1, 1, 2), dataset(&d2, 2, 2));
+    let mut cfg = quick(Condition::Obs);
+    cfg.mlp.object_encoder = Some(vec![16]);
+    // A flat MLP refuses a second dataset, and an object set needs its encoder.
+    let flat = wiresort_policy::train_bc_on(
+        &[&one, &two],
+        &d.join("flat"),
+        &quick(Condition::Obs),
+        Device::Cpu,
+        false,
+        &mut |_| ControlFlow::Continue(()),
+    );
+    assert!(flat.unwrap_err().to_string().contains("object-set"));
+    let no_encoder =
+        BcConfig { mlp: MlpConfig { object_set: true, ..MlpConfig::default() }, ..quick(Condition::Obs) };
+    assert!(train(&one, &d.join("bare"), &no_encoder).is_err());
+    cfg.mlp.object_set = true;
+    let out = d.join("set");
+    let report = wiresort_policy::train_bc_on(&[&one, &two], &out, &cfg, Device::Cpu, false, &mut |_| {
+        ControlFlow::Continue(())
+    })
+    .unwrap();
+    assert!(report.best_valid_loss.is_finite());
+    let mut p = MlpPolicy::load(&out, Device::Cpu).unwrap();
+    assert_eq!(p.meta().also_datasets.len(), 1);
+    // One normaliser block per object, shared: the input norm has 50 + 10 values.
+    assert_eq!(p.meta().input_norm.dim(), 60);
+    for n in [1, 2, 3] {
+        p.check_layout(&ObsLayout::new(n)).unwrap();
+        let a = p.act(&vec![0.1; 50 + 10 * n]).unwrap();
+        assert!(a.iter().all(|v| v.is_finite() && v.abs() <= 1.0), "{n}: {a:?}");
+    }
+    assert!(p.check_layout(&ObsLayout::for_wires(1, 8)).is_err());
+    assert!(p.act(&[0.1; 55]).is_err(), "half an object is a layout error");
+}

@@ -9,7 +9,7 @@ use clap::Args;
 use wiresort_eval::{Actor, EvalError, evaluate_audited};
 use wiresort_policy::{
     BcConfig, ChunkConfig, Condition, ContextTraining, DpfmConfig, DpfmModel, DpfmPolicy, EpochMetrics,
-    MlpConfig, NoiseMode, NormKind, TrainConfig, TrainReport, UnetConfig, train_bc, train_dpfm,
+    MlpConfig, NoiseMode, NormKind, TrainConfig, TrainReport, UnetConfig, train_bc_on, train_dpfm,
 };
 
 use super::oracle::{Order, episode_bar};
@@ -263,6 +263,16 @@ pub struct TrainBcArgs {
     /// Default: 64,64 on wire datasets (N = 2: 46 % flat → 73 %, docs/results.md), none on sticks.
     #[arg(long, value_delimiter = ',', value_parser = parse_width)]
     object_encoder: Option<Vec<Option<usize>>>,
+    /// Pool the object encodings (attention and max over the objects) instead of concatenating
+    /// them: one network for any number of objects (`eval --sticks N` at another N). Needs
+    /// `--object-encoder` (default 64,64 with this flag) and `obs` conditioning.
+    #[arg(long)]
+    object_set: bool,
+    /// A further dataset of the same task with another object count, trained on together with
+    /// --dataset (repeatable; `--object-set` only). Each minibatch's samples of one dataset go
+    /// through the network together.
+    #[arg(long, value_name = "FILE")]
+    also_dataset: Vec<PathBuf>,
     /// Observation-noise augmentation: std of Gaussian noise added to every training batch's
     /// normalised observation (units of each value's std; not to the obs+phase one-hots).
     #[arg(long, default_value_t = 0.0)]
@@ -388,11 +398,17 @@ pub fn bc(args: &TrainBcArgs) -> Result<()> {
         train: c.train_config(),
         mlp: MlpConfig {
             hidden: args.hidden.clone(),
-            object_encoder: object_encoder(args.object_encoder.as_deref(), &c.dataset)?,
+            object_encoder: match object_encoder(args.object_encoder.as_deref(), &c.dataset)? {
+                None if args.object_set && args.object_encoder.is_none() => Some(vec![64, 64]),
+                widths => widths,
+            },
+            object_set: args.object_set,
         },
         obs_noise: args.obs_noise,
     };
-    c.run(|device, on_epoch| train_bc(&c.dataset, &c.out, &cfg, device, c.resume, on_epoch)).map(drop)
+    let datasets: Vec<&Path> =
+        std::iter::once(c.dataset.as_path()).chain(args.also_dataset.iter().map(|p| p.as_path())).collect();
+    c.run(|device, on_epoch| train_bc_on(&datasets, &c.out, &cfg, device, c.resume, on_epoch)).map(drop)
 }
 
 fn parse_width(s: &str) -> Result<Option<usize>, String> {
@@ -433,7 +449,27 @@ pub fn checkpoint_task(
     dir: &std::path::Path,
     trained: wiresort_env::EnvConfig,
 ) -> Result<wiresort_env::EnvConfig> {
+    checkpoint_task_at(task, dir, trained, false)
+}
+
+/// [`checkpoint_task`]; `any_count`: the policy runs at any object count (an object-set MLP),
+/// so `--sticks N` sets the count instead of contradicting the checkpoint.
+pub fn checkpoint_task_at(
+    task: &TaskArgs,
+    dir: &std::path::Path,
+    trained: wiresort_env::EnvConfig,
+    any_count: bool,
+) -> Result<wiresort_env::EnvConfig> {
     let sticks = trained.sticks;
+    if any_count
+        && task.config.is_none()
+        && task.task.is_none_or(|t| wiresort_env::TaskKind::from(t) == trained.task)
+        && let Some(n) = task.sticks
+    {
+        let cfg = crate::with_object_count(trained, n);
+        cfg.validate()?;
+        return Ok(cfg);
+    }
     if let Some(t) = task.task.map(wiresort_env::TaskKind::from).filter(|&t| t != trained.task) {
         bail!(
             "--task {} contradicts {}: it was trained on the {} task; leave --task out",
@@ -494,7 +530,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         }
         (Some(dir), _) => {
             let meta = wiresort_policy::checkpoint::load_meta(dir)?;
-            let cfg = checkpoint_task(&args.task, dir, meta.task())?;
+            let cfg = checkpoint_task_at(&args.task, dir, meta.task(), meta.object_set())?;
             let overrides = match (args.exec, args.euler_steps, args.noise) {
                 (None, None, None) => String::new(),
                 (e, i, n) => format!(
@@ -602,7 +638,11 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
             for (name, scores) in [("physical events", &a.events), ("the expert's rules", &a.rules)] {
                 let learned = match (&scores.learned, &scores.hybrid) {
                     (Some(l), Some(h)) => {
-                        format!(", learned detector {:.2} %, hybrid {:.2} %", 100.0 * l.rate(), 100.0 * h.rate())
+                        format!(
+                            ", learned detector {:.2} %, hybrid {:.2} %",
+                            100.0 * l.rate(),
+                            100.0 * h.rate()
+                        )
                     }
                     _ => String::new(),
                 };
