@@ -193,7 +193,7 @@ mod tests {
             assert_eq!(y.size(), vec![5, 7]);
             // Reversing the objects' order gives the same action.
             let mut parts = vec![x.narrow(1, 0, 2)];
-            parts.extend((0..n as i64).rev().map(|k| x.narrow(1, 2 + 3 * k, 3)));
+            parts.extend((0..n).rev().map(|k| x.narrow(1, 2 + 3 * k, 3)));
             assert!(y.allclose(&net.forward(&Tensor::cat(&parts, 1)), 1e-5, 1e-5, false), "n = {n}");
         }
     }

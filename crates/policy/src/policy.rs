@@ -152,7 +152,8 @@ impl InputPipeline {
     /// The object count of an object-set policy's observation `obs` (D = P + N·S, N ≥ 1).
     fn object_count(&self, obs: &[f32]) -> Option<usize> {
         let b = self.meta.obs_layout.object_blocks();
-        (obs.len() > b.start && (obs.len() - b.start) % b.size == 0).then(|| (obs.len() - b.start) / b.size)
+        (obs.len() > b.start && (obs.len() - b.start).is_multiple_of(b.size))
+            .then(|| (obs.len() - b.start) / b.size)
     }
 
     /// The normalised network input (D') for `obs` (D), updating the phase tracker: call once

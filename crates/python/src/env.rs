@@ -63,7 +63,7 @@ pub struct Env {
 
 impl Env {
     fn tracker_for(cfg: &EnvConfig) -> PhaseTracker {
-        PhaseTracker::for_env(OracleConfig::for_env(&cfg), cfg, None)
+        PhaseTracker::for_env(OracleConfig::for_env(cfg), cfg, None)
     }
 
     /// Puts the tracker's labels of `obs` into `info` (`phase` name, `active` object).

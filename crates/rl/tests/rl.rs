@@ -37,7 +37,7 @@ fn fixture(d: &Path) -> (PathBuf, PathBuf) {
     collect(&opts, &|_| {}).unwrap();
     let base = d.join("base");
     let cfg = BcConfig {
-        mlp: MlpConfig { hidden: vec![32, 32], object_encoder: None },
+        mlp: MlpConfig { hidden: vec![32, 32], ..MlpConfig::default() },
         train: TrainConfig { epochs: 1, batch_size: 64, threads: 1, ..TrainConfig::default() },
         ..BcConfig::default()
     };
