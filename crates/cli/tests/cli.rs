@@ -321,6 +321,40 @@ fn wire_demos_train_a_policy_that_evaluates_on_the_wire_task() {
 }
 
 #[test]
+fn an_object_set_policy_trains_on_two_counts_and_evaluates_at_a_third() {
+    let dir = temp_dir("object-set");
+    let (one, two, set, flat) = (dir.join("n1.h5"), dir.join("n2.h5"), dir.join("set"), dir.join("flat"));
+    let (one, two, set, flat) =
+        (one.to_str().unwrap(), two.to_str().unwrap(), set.to_str().unwrap(), flat.to_str().unwrap());
+    for (n, out) in [("1", one), ("2", two)] {
+        let o = wiresort(&["collect", "--sticks", n, "--episodes", "1", "--out", out]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let train = ["train", "bc", "--dataset", one, "--also-dataset", two, "--epochs", "1", "--threads", "1"];
+    let o = wiresort(&[&train[..], &["--out", flat]].concat());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("only an object-set MLP"),
+        "a flat MLP takes one dataset"
+    );
+    let o = wiresort(&[&train[..], &["--out", set, "--object-set"]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v =
+        stdout_json(&wiresort(&["eval", "--checkpoint", set, "--sticks", "3", "--episodes", "1", "--json"]));
+    assert_eq!(v["episodes"], 1, "{v}");
+    assert_eq!(v["per_episode"][0]["length"], 825, "a three-stick episode, to the N = 3 horizon: {v}");
+    // A flat policy keeps refusing another N.
+    let o = wiresort(&["train", "bc", "--dataset", two, "--out", flat, "--epochs", "1", "--threads", "1"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = wiresort(&["eval", "--checkpoint", flat, "--sticks", "3", "--episodes", "1"]);
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("contradicts"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
 fn a_trained_phase_detector_is_scored_and_feeds_an_obs_phase_policy() {
     let dir = temp_dir("phase");
     let data = dir.join("d.h5");
