@@ -8,10 +8,12 @@
 //! `[proprio, object 0 … object N−1 encodings, rest]` (B, P + N·E + R), so it still knows which
 //! object is which.
 //!
-//! With `object_set` as well, the encodings are pooled instead of concatenated — attention with
-//! a query from the proprioception (B, E) beside a max over the objects (B, E) — so the trunk
-//! sees (B, P + 2E) whatever N is and one network runs at any number of objects (`obs`
-//! conditioning only: the `obs+phase` one-hots are N-wide).
+//! With `object_set` as well, each object is encoded together with the proprioception
+//! (`[object, proprio]` → (B, N, E), so an encoding can say "the object my hand is over"), and
+//! the encodings are pooled instead of concatenated — an attention read-out (a learned score per
+//! encoding, softmax over the objects) beside a max over the objects — so the trunk sees
+//! (B, P + 2E) whatever N is and one network runs at any number of objects (`obs` conditioning
+//! only: the `obs+phase` one-hots are N-wide).
 
 use serde::{Deserialize, Serialize};
 use tch::{Tensor, nn, nn::Module};
@@ -43,8 +45,8 @@ impl Default for MlpConfig {
 struct ObjectEncoder {
     blocks: ObjectBlocks,
     layers: Vec<nn::Linear>,
-    /// Set pooling: the attention query from the proprioception (P → E).
-    query: Option<nn::Linear>,
+    /// Set pooling: the attention score of an object's encoding (E → 1).
+    score: Option<nn::Linear>,
 }
 
 impl ObjectEncoder {
@@ -57,20 +59,23 @@ impl ObjectEncoder {
     fn forward(&self, x: &Tensor) -> Tensor {
         let ObjectBlocks { start, size, count } = self.blocks;
         let (b, d) = (x.size()[0], x.size()[1]);
-        let count = if self.query.is_some() { (d as usize - start) / size } else { count };
+        let count = if self.score.is_some() { (d as usize - start) / size } else { count };
         let end = (start + size * count) as i64;
+        let proprio = x.narrow(1, 0, start as i64);
         let mut h = x.narrow(1, start as i64, end - start as i64).reshape([b, count as i64, size as i64]);
+        if self.score.is_some() {
+            // Every object beside the proprioception: (B, N, S + P).
+            h = Tensor::cat(&[h, proprio.unsqueeze(1).expand([b, count as i64, start as i64], false)], 2);
+        }
         for l in &self.layers {
             h = l.forward(&h).relu();
         }
-        let proprio = x.narrow(1, 0, start as i64);
-        match &self.query {
+        match &self.score {
             None => Tensor::cat(&[proprio, h.reshape([b, -1]), x.narrow(1, end, d - end)], 1),
-            Some(q) => {
-                // (B, N, E) · (B, E, 1) → (B, N) attention weights over the objects.
-                let key = q.forward(&proprio).unsqueeze(2);
-                let w = (h.matmul(&key).squeeze_dim(2) / (self.width() as f64).sqrt()).softmax(1, h.kind());
-                let attended = (h.shallow_clone() * w.unsqueeze(2)).sum_dim_intlist(1, false, h.kind());
+            Some(score) => {
+                // (B, N, 1) scores → attention weights over the objects.
+                let w = score.forward(&h).softmax(1, h.kind());
+                let attended = (h.shallow_clone() * w).sum_dim_intlist(1, false, h.kind());
                 let (max, _) = h.max_dim(1, false);
                 Tensor::cat(&[proprio, attended, max], 1)
             }
@@ -109,18 +114,16 @@ impl Mlp {
     ) -> Self {
         let objects = match (&cfg.object_encoder, blocks) {
             (Some(widths), Some(blocks)) if blocks.count > 0 && !widths.is_empty() => {
-                let mut dims = vec![blocks.size];
+                let mut dims = vec![blocks.size + if cfg.object_set { blocks.start } else { 0 }];
                 dims.extend(widths);
                 let width = *widths.last().expect("non-empty") as i64;
-                let query = cfg
-                    .object_set
-                    .then(|| nn::linear(path / "q", blocks.start as i64, width, Default::default()));
-                Some(ObjectEncoder { blocks, layers: linears(path, "e", &dims), query })
+                let score = cfg.object_set.then(|| nn::linear(path / "s", width, 1, Default::default()));
+                Some(ObjectEncoder { blocks, layers: linears(path, "e", &dims), score })
             }
             _ => None,
         };
         let trunk_in = match &objects {
-            Some(o) if o.query.is_some() => o.blocks.start + 2 * o.width(),
+            Some(o) if o.score.is_some() => o.blocks.start + 2 * o.width(),
             Some(o) => input - o.blocks.size * o.blocks.count + o.width() * o.blocks.count,
             None => input,
         };
@@ -184,9 +187,11 @@ mod tests {
         let blocks = ObjectBlocks { start: 2, size: 3, count: 2 };
         let cfg = MlpConfig { hidden: vec![8], object_encoder: Some(vec![4]), object_set: true };
         let net = Mlp::with_objects(&vs.root(), 8, 7, &cfg, Some(blocks));
-        // The trunk sees 2 + 2·4 values whatever the count; the query maps 2 → 4.
+        // Each object is encoded beside the proprioception (3 + 2 → 4), scored 4 → 1, and the
+        // trunk sees 2 + 2·4 values whatever the count.
+        assert_eq!(vs.variables()["e0.weight"].size(), vec![4, 5]);
+        assert_eq!(vs.variables()["s.weight"].size(), vec![1, 4]);
         assert_eq!(vs.variables()["l0.weight"].size(), vec![8, 10]);
-        assert_eq!(vs.variables()["q.weight"].size(), vec![4, 2]);
         for n in [1, 2, 4] {
             let x = Tensor::randn([5, 2 + 3 * n], (Kind::Float, Device::Cpu));
             let y = net.forward(&x);
