@@ -181,6 +181,11 @@ fn an_object_set_policy_trains_on_two_counts_and_acts_at_a_third() {
     assert!(report.best_valid_loss.is_finite());
     let mut p = MlpPolicy::load(&out, Device::Cpu).unwrap();
     assert_eq!(p.meta().also_datasets.len(), 1);
+    // Resuming the run on other datasets is refused.
+    let other = wiresort_policy::train_bc_on(&[&one, &one], &out, &cfg, Device::Cpu, true, &mut |_| {
+        ControlFlow::Continue(())
+    });
+    assert!(other.unwrap_err().to_string().contains("also_datasets"), "resumed on another dataset list");
     // One normaliser block per object, shared: the input norm has 50 + 10 values.
     assert_eq!(p.meta().input_norm.dim(), 60);
     for n in [1, 2, 3] {
