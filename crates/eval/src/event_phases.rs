@@ -57,13 +57,6 @@ fn to_goal(v: &TaskView, s: usize) -> f64 {
     ((o[0] - g[0]).powi(2) + (o[1] - g[1]).powi(2)).sqrt()
 }
 
-fn placed(v: &TaskView, s: usize) -> bool {
-    let o = &v.sticks[s];
-    let g = v.goals[s];
-    let d = ((o.pos[0] - g[0]).powi(2) + (o.pos[1] - g[1]).powi(2) + (o.pos[2] - g[2]).powi(2)).sqrt();
-    d <= v.geometry.pos_tol && v.geometry.wrap(o.yaw - v.goal_yaws[s]).abs() <= v.geometry.yaw_tol
-}
-
 /// For every step, the object that is lifted next (at this step or later), if any.
 fn next_lifts(views: &[TaskView]) -> Vec<Option<usize>> {
     let mut out = vec![None; views.len()];
@@ -96,7 +89,7 @@ pub fn event_labels(views: &[TaskView], grips: &[f32]) -> Vec<(Phase, usize)> {
         let target = |current: usize| {
             next[t].unwrap_or_else(|| {
                 (0..v.sticks.len())
-                    .filter(|&s| !placed(v, s))
+                    .filter(|&s| !v.placed(s))
                     .min_by(|&a, &b| to_axis(v, a, &e).total_cmp(&to_axis(v, b, &e)))
                     .unwrap_or(current)
             })

@@ -162,13 +162,6 @@ impl PhaseMachine {
         }
     }
 
-    fn stick_placed(&self, v: &TaskView, s: usize) -> bool {
-        let st = &v.sticks[s];
-        let g = &v.goals[s];
-        let d = ((st.pos[0] - g[0]).powi(2) + (st.pos[1] - g[1]).powi(2) + (st.pos[2] - g[2]).powi(2)).sqrt();
-        d <= v.geometry.pos_tol && v.geometry.wrap(st.yaw - v.goal_yaws[s]).abs() <= v.geometry.yaw_tol
-    }
-
     fn next_stick(&self, v: &TaskView) -> Option<usize> {
         match &self.order {
             StickOrder::Given(o) => o.iter().copied().find(|&s| !self.finished[s]),
@@ -305,7 +298,7 @@ impl PhaseMachine {
                 }
             } else if p == Phase::Approach {
                 // Retreat done: the stick is finished if it is placed, else it is tried again.
-                if self.stick_placed(v, s) {
+                if v.placed(s) {
                     self.finished[s] = true;
                 } else {
                     self.attempts[s] += 1;
@@ -319,10 +312,7 @@ impl PhaseMachine {
                     // An object placed earlier but knocked out since (a wire dragged by the one
                     // moved after it) is open again while it has attempts left.
                     for o in 0..self.finished.len() {
-                        if self.finished[o]
-                            && !self.stick_placed(v, o)
-                            && self.attempts[o] < self.cfg.max_attempts
-                        {
+                        if self.finished[o] && !v.placed(o) && self.attempts[o] < self.cfg.max_attempts {
                             self.finished[o] = false;
                         }
                     }

@@ -184,6 +184,14 @@ impl TaskView {
         })
     }
 
+    /// Whether object `s` lies on its goal (within the task's distance and angle tolerances).
+    pub fn placed(&self, s: usize) -> bool {
+        let (st, g) = (&self.sticks[s], &self.goals[s]);
+        let d = ((st.pos[0] - g[0]).powi(2) + (st.pos[1] - g[1]).powi(2) + (st.pos[2] - g[2]).powi(2)).sqrt();
+        d <= self.geometry.pos_tol
+            && self.geometry.wrap(st.yaw - self.goal_yaws[s]).abs() <= self.geometry.yaw_tol
+    }
+
     /// Heading of the direction the fingers close along (the grip site's x axis), rad.
     pub fn finger_heading(&self) -> f64 {
         self.eef_mat[3].atan2(self.eef_mat[0])
