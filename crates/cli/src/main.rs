@@ -134,6 +134,9 @@ enum BenchCommand {
     Train(commands::bench::BenchTrainArgs),
     /// RL update throughput (study vs CPU preset, f32 vs bf16) against the matmul peak.
     Rl(commands::bench::BenchRlArgs),
+    /// The whole residual TD3 loop (env stepping, base inference, actor, updates): env steps per
+    /// second per preset and environment count.
+    Residual(commands::bench::BenchResidualArgs),
 }
 
 /// The task to simulate.
@@ -237,6 +240,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Bench(BenchCommand::Env(a)) => commands::bench::env(&a),
         Command::Bench(BenchCommand::Train(a)) => commands::bench::train(&a),
         Command::Bench(BenchCommand::Rl(a)) => commands::bench::rl(&a),
+        Command::Bench(BenchCommand::Residual(a)) => commands::bench::residual(&a),
         Command::Collect(a) => commands::dataset::run_collect(&a),
         Command::Dataset(DatasetCommand::Info(a)) => commands::dataset::info(&a),
         Command::Dataset(DatasetCommand::Replay(a)) => commands::dataset::run_replay(&a),

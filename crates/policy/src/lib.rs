@@ -1,17 +1,20 @@
 //! Behaviour-cloning policies on tch (libtorch), device-generic (CPU by default).
 //!
 //! - [`Policy`]: `reset(seed)`, `act(obs) -> action`, normalisation inside;
+//! - [`PolicyBatch`]: K episodes of one policy acting together (one network call per step);
 //! - [`MlpPolicy`]: MLP-BC loaded from a checkpoint directory;
 //! - [`train_bc`]: MLP-BC on the shared, resumable epoch loop ([`fit`]);
 //! - [`DpfmPolicy`] / [`train_dpfm`]: flow-matching action chunks with a 1-D U-Net;
 //! - [`Normalizer`]: z-score / min-max statistics stored in the checkpoint;
 //! - [`GripperLevels`]: the gripper commands the demonstrations use, which a policy executes.
 
+pub mod batch;
 pub mod bc;
 pub mod bench;
 pub mod checkpoint;
 pub mod chunks;
 pub mod condition;
+pub mod conv;
 pub mod data;
 pub mod dpfm;
 pub mod dpfm_policy;
@@ -29,6 +32,7 @@ pub mod phase_train;
 pub mod policy;
 pub mod unet;
 
+pub use batch::{PolicyBatch, Separate, load_policy_batch};
 pub use bc::{BcConfig, train_bc, train_bc_on};
 pub use checkpoint::CheckpointMeta;
 pub use chunks::ChunkConfig;

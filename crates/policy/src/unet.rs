@@ -11,6 +11,8 @@
 use serde::{Deserialize, Serialize};
 use tch::{Kind, Tensor, nn, nn::Module};
 
+use crate::conv::{Conv, ConvPath, UpConv};
+
 /// Shape of the U-Net.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -108,21 +110,20 @@ pub fn mish(x: &Tensor) -> Tensor {
 /// Conv1d (same padding) → GroupNorm → Mish. (B, Cin, T) → (B, Cout, T).
 #[derive(Debug)]
 struct ConvBlock {
-    conv: nn::Conv1D,
+    conv: Conv,
     norm: nn::GroupNorm,
 }
 
 impl ConvBlock {
     fn new(p: nn::Path, cin: usize, cout: usize, cfg: &UnetConfig) -> Self {
-        let c = nn::ConvConfig { padding: (cfg.kernel / 2) as i64, ..Default::default() };
         Self {
-            conv: nn::conv1d(&p / "conv", cin as i64, cout as i64, cfg.kernel as i64, c),
+            conv: Conv::new(&p / "conv", cin, cout, cfg.kernel, 1, (cfg.kernel / 2) as i64),
             norm: nn::group_norm(&p / "norm", cfg.groups as i64, cout as i64, Default::default()),
         }
     }
 
-    fn forward(&self, x: &Tensor) -> Tensor {
-        mish(&self.norm.forward(&self.conv.forward(x)))
+    fn forward(&self, x: &Tensor, path: ConvPath) -> Tensor {
+        mish(&self.norm.forward(&self.conv.forward(x, path)))
     }
 }
 
@@ -133,7 +134,7 @@ pub struct ResBlock {
     b0: ConvBlock,
     b1: ConvBlock,
     film: nn::Linear,
-    skip: Option<nn::Conv1D>,
+    skip: Option<Conv>,
     cout: i64,
 }
 
@@ -144,18 +145,22 @@ impl ResBlock {
             b0: ConvBlock::new(&p / "b0", cin, cout, cfg),
             b1: ConvBlock::new(&p / "b1", cout, cout, cfg),
             film: nn::linear(&p / "film", cond as i64, 2 * cout as i64, Default::default()),
-            skip: (cin != cout)
-                .then(|| nn::conv1d(&p / "skip", cin as i64, cout as i64, 1, Default::default())),
+            skip: (cin != cout).then(|| Conv::new(&p / "skip", cin, cout, 1, 1, 0)),
             cout: cout as i64,
         }
     }
 
-    /// Forward pass.
+    /// Forward pass (convolutions by libtorch's ops).
     pub fn forward(&self, x: &Tensor, c: &Tensor) -> Tensor {
+        self.forward_with(x, c, ConvPath::Library)
+    }
+
+    /// Forward pass with the convolutions computed along `path`.
+    pub fn forward_with(&self, x: &Tensor, c: &Tensor, path: ConvPath) -> Tensor {
         let film = self.film.forward(&mish(c)).unsqueeze(-1); // (B, 2·Cout, 1)
         let (scale, bias) = (film.narrow(1, 0, self.cout), film.narrow(1, self.cout, self.cout));
-        let h = self.b1.forward(&(self.b0.forward(x) * scale + bias));
-        h + self.skip.as_ref().map_or_else(|| x.shallow_clone(), |s| s.forward(x))
+        let h = self.b1.forward(&(self.b0.forward(x, path) * scale + bias), path);
+        h + self.skip.as_ref().map_or_else(|| x.shallow_clone(), |s| s.forward(x, path))
     }
 }
 
@@ -174,7 +179,7 @@ pub fn sinusoidal(t: &Tensor, d: usize) -> Tensor {
 struct Down {
     r0: ResBlock,
     r1: ResBlock,
-    down: Option<nn::Conv1D>,
+    down: Option<Conv>,
 }
 
 /// One resolution level of the up path.
@@ -182,7 +187,7 @@ struct Down {
 struct Up {
     r0: ResBlock,
     r1: ResBlock,
-    up: nn::ConvTranspose1D,
+    up: UpConv,
 }
 
 /// The conditional 1-D U-Net.
@@ -193,7 +198,7 @@ pub struct Unet1d {
     down: Vec<Down>,
     mid: (ResBlock, ResBlock),
     up: Vec<Up>,
-    head: (ConvBlock, nn::Conv1D),
+    head: (ConvBlock, Conv),
     cfg: UnetConfig,
 }
 
@@ -226,11 +231,10 @@ impl Unet1d {
             .map(|i| {
                 let q = p / "down" / i;
                 let cin = if i == 0 { action } else { ch[i - 1] };
-                let conv = nn::ConvConfig { stride: 2, padding: 1, ..Default::default() };
                 Down {
                     r0: ResBlock::new(&q / "r0", cin, ch[i], c, cfg),
                     r1: ResBlock::new(&q / "r1", ch[i], ch[i], c, cfg),
-                    down: (i < last).then(|| nn::conv1d(&q / "down", ch[i] as i64, ch[i] as i64, 3, conv)),
+                    down: (i < last).then(|| Conv::new(&q / "down", ch[i], ch[i], 3, 2, 1)),
                 }
             })
             .collect();
@@ -243,23 +247,27 @@ impl Unet1d {
             .rev()
             .map(|i| {
                 let q = p / "up" / i;
-                let conv = nn::ConvTransposeConfig { stride: 2, padding: 1, ..Default::default() };
                 Up {
                     r0: ResBlock::new(&q / "r0", 2 * ch[i + 1], ch[i], c, cfg),
                     r1: ResBlock::new(&q / "r1", ch[i], ch[i], c, cfg),
-                    up: nn::conv_transpose1d(&q / "up", ch[i] as i64, ch[i] as i64, 4, conv),
+                    up: UpConv::new(&q / "up", ch[i], ch[i], 2),
                 }
             })
             .collect();
         let head = (
             ConvBlock::new(p / "head" / "block", ch[0], ch[0], cfg),
-            nn::conv1d(p / "head" / "out", ch[0] as i64, action as i64, 1, Default::default()),
+            Conv::new(p / "head" / "out", ch[0], action, 1, 1, 0),
         );
         Self { encoder, time, down, mid, up, head, cfg: cfg.clone() }
     }
 
     /// Velocity for chunk `a` (B, H, A) at flow time `tau` (B) given conditioning `cond` (B, C).
     pub fn forward(&self, a: &Tensor, tau: &Tensor, cond: &Tensor) -> Tensor {
+        self.forward_with(a, tau, cond, ConvPath::Library)
+    }
+
+    /// [`Unet1d::forward`] with the convolutions computed along `path`.
+    pub fn forward_with(&self, a: &Tensor, tau: &Tensor, cond: &Tensor, path: ConvPath) -> Tensor {
         let h = a.size()[1];
         let hp = self.cfg.padded_horizon(h as usize) as i64;
         let mut x = a.transpose(1, 2); // (B, A, H)
@@ -275,19 +283,19 @@ impl Unet1d {
         let c = Tensor::cat(&[temb, feat], 1);
         let mut skips = Vec::with_capacity(self.down.len());
         for d in &self.down {
-            x = d.r1.forward(&d.r0.forward(&x, &c), &c);
+            x = d.r1.forward_with(&d.r0.forward_with(&x, &c, path), &c, path);
             skips.push(x.shallow_clone());
             if let Some(conv) = &d.down {
-                x = conv.forward(&x);
+                x = conv.forward(&x, path);
             }
         }
-        x = self.mid.1.forward(&self.mid.0.forward(&x, &c), &c);
+        x = self.mid.1.forward_with(&self.mid.0.forward_with(&x, &c, path), &c, path);
         for u in &self.up {
             let s = skips.pop().expect("one skip per level");
             x = Tensor::cat(&[x, s], 1);
-            x = u.up.forward(&u.r1.forward(&u.r0.forward(&x, &c), &c));
+            x = u.up.forward(&u.r1.forward_with(&u.r0.forward_with(&x, &c, path), &c, path), path);
         }
-        let out = self.head.1.forward(&self.head.0.forward(&x)); // (B, A, H')
+        let out = self.head.1.forward(&self.head.0.forward(&x, path), path); // (B, A, H')
         out.narrow(2, 0, h).transpose(1, 2)
     }
 }

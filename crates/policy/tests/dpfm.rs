@@ -11,7 +11,7 @@ use tch::Device;
 use wiresort_env::ObsLayout;
 use wiresort_policy::{
     ChunkConfig, Condition, DpfmConfig, DpfmModel, DpfmPolicy, NoiseMode, Policy, TrainConfig, UnetConfig,
-    load_policy, train_dpfm,
+    load_policy, load_policy_batch, train_dpfm,
 };
 
 fn tiny(condition: Condition, epochs: usize) -> DpfmConfig {
@@ -87,6 +87,50 @@ fn same_seed_same_weights_and_samples_and_layout_is_checked() {
         assert_eq!(still(&mut p, 5), still(&mut p, 6), "zero noise ignores the seed");
         let e = load_policy(&a, Device::Cpu, &ObsLayout::new(2)).unwrap_err().to_string();
         assert!(e.contains("expects observations of 60 values") && e.contains("gives 70"), "{e}");
+    }
+    std::fs::remove_dir_all(d).ok();
+}
+
+/// K episodes in one batch act as K separate policies would (up to float rounding: the batch
+/// computes its convolutions as matmuls), each with its own noise stream, chunk queue and phase
+/// tracker, when they re-plan at different steps.
+#[test]
+fn a_batch_of_episodes_acts_like_separate_policies() {
+    let d = dir("dpfm-batch");
+    let data = dataset(&d, 1, 2);
+    for cond in [Condition::Obs, Condition::ObsPhase] {
+        let run = d.join(cond.name());
+        train(&data, &run, &tiny(cond, 1), false);
+        let mut batch = load_policy_batch(&run, Device::Cpu, &ObsLayout::new(1), 3).unwrap();
+        let mut single: Vec<DpfmPolicy> =
+            (0..3).map(|_| DpfmPolicy::load(&run, Device::Cpu).unwrap()).collect();
+        for (i, p) in single.iter_mut().enumerate() {
+            p.reset(10 + i as u64);
+            batch.reset(i, 10 + i as u64);
+        }
+        let obs = |i: usize, t: usize| -> Vec<f32> {
+            (0..60).map(|j| ((j + 3 * i + t) as f32 * 0.37).sin()).collect()
+        };
+        let mut worst = 0f32;
+        for t in 0..9 {
+            // Episode 1 pauses at step 2 and episode 2 starts at step 3: re-plans fall apart.
+            let active = |i: usize| !(i == 1 && t == 2 || i == 2 && t < 3);
+            let o: Vec<Vec<f32>> = (0..3).map(|i| obs(i, t)).collect();
+            let refs: Vec<Option<&[f32]>> = (0..3).map(|i| active(i).then_some(o[i].as_slice())).collect();
+            let got = batch.act(&refs).unwrap();
+            for i in 0..3 {
+                match (active(i), got[i]) {
+                    (true, Some(a)) => {
+                        let want = single[i].act(&o[i]).unwrap();
+                        worst = a.iter().zip(want).map(|(x, y)| (x - y).abs()).fold(worst, f32::max);
+                    }
+                    (false, None) => {}
+                    other => panic!("episode {i} at step {t}: {other:?}"),
+                }
+            }
+        }
+        assert!(worst < 1e-4, "{}: batched and separate actions differ by {worst}", cond.name());
+        assert!(batch.act(&[None]).is_err(), "one entry per episode");
     }
     std::fs::remove_dir_all(d).ok();
 }

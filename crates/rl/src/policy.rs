@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor, nn};
 use wiresort_env::ObsLayout;
-use wiresort_policy::{GripperLevels, Normalizer, Policy, PolicyError, load_policy};
+use wiresort_policy::{GripperLevels, Normalizer, Policy, PolicyBatch, PolicyError, load_policy};
 
 use crate::config::{Algo, Precision};
 use crate::error::{RlError, io};
@@ -221,13 +221,23 @@ impl RlPolicy {
 /// without a base.
 pub fn base_normalised(base: Option<&mut (dyn Policy + '_)>, obs: &[f32]) -> Result<BaseAction, PolicyError> {
     match base {
+        Some(b) => Ok(BaseAction::new(b.act(obs)?, b.action_norm())),
+        None => Ok(BaseAction::ZERO),
+    }
+}
+
+/// [`base_normalised`] for the episodes of a batch with `obs[i] = Some(..)` (`None` for the idle
+/// ones): one batched call of the base.
+pub fn base_batch_normalised(
+    base: Option<&mut (dyn PolicyBatch + '_)>,
+    obs: &[Option<&[f32]>],
+) -> Result<Vec<Option<BaseAction>>, PolicyError> {
+    match base {
         Some(b) => {
-            let env = b.act(obs)?;
-            let mut norm = env;
-            b.action_norm().normalize(&mut norm);
-            Ok(BaseAction { env, norm })
+            let actions = b.act(obs)?;
+            Ok(actions.into_iter().map(|a| a.map(|a| BaseAction::new(a, b.action_norm()))).collect())
         }
-        None => Ok(BaseAction { env: [0.0; 7], norm: [0.0; 7] }),
+        None => Ok(obs.iter().map(|o| o.map(|_| BaseAction::ZERO)).collect()),
     }
 }
 
@@ -238,6 +248,18 @@ pub struct BaseAction {
     pub env: [f32; 7],
     /// Normalised by the base's action normaliser.
     pub norm: [f32; 7],
+}
+
+impl BaseAction {
+    /// No base: zeros in both spaces.
+    pub const ZERO: Self = Self { env: [0.0; 7], norm: [0.0; 7] };
+
+    /// The base's action `env` and its image under the base's action normaliser `norm`.
+    pub fn new(env: [f32; 7], norm: &Normalizer) -> Self {
+        let mut n = env;
+        norm.normalize(&mut n);
+        Self { env, norm: n }
+    }
 }
 
 /// The executed action for `base` and `residual` (7, normalised residual units): returns

@@ -22,16 +22,16 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 use tch::{Device, Tensor};
 use wiresort_env::rng::derive_seed;
-use wiresort_env::{Action, EnvConfig, Rng, WireSortEnv};
+use wiresort_env::{Action, EnvConfig, Rng, Step, WireSortEnv};
 use wiresort_policy::fit::{seeded_init, write_or_check_config};
-use wiresort_policy::{Normalizer, Policy, load_policy};
+use wiresort_policy::{Normalizer, PolicyBatch, load_policy_batch};
 
 use crate::agent::{ActorStats, Agent, CriticStats};
 use crate::config::{Algo, RlConfig};
 use crate::error::{RlError, io};
 use crate::nstep::{NStep, StepRecord};
 use crate::offline::load_offline;
-use crate::policy::{RlPolicy, RlPolicyMeta, base_normalised, copy_base, executed_action, save_policy};
+use crate::policy::{RlPolicy, RlPolicyMeta, base_batch_normalised, copy_base, executed_action, save_policy};
 use crate::replay::{Replay, mixed_batch};
 
 /// Training-state tensors.
@@ -223,10 +223,10 @@ struct Progress {
     wall_s: f64,
 }
 
-/// One environment with its base policy and n-step accumulator.
+/// One environment with its n-step accumulator (its base episode is index `i` of the run's
+/// [`PolicyBatch`]).
 struct Worker {
     env: WireSortEnv,
-    base: Option<Box<dyn Policy>>,
     acc: NStep,
     obs: Vec<f32>,
     episode: u64,
@@ -236,16 +236,51 @@ struct Worker {
 }
 
 impl Worker {
-    fn reset(&mut self, seed: u64, index: usize) -> Result<(), RlError> {
+    fn reset(
+        &mut self,
+        base: Option<&mut (dyn PolicyBatch + '_)>,
+        seed: u64,
+        index: usize,
+    ) -> Result<(), RlError> {
         let e = [index as u64, self.episode];
         self.obs = self.env.reset(derive_seed(seed, "rl_reset", &e))?;
-        if let Some(b) = self.base.as_mut() {
-            b.reset(derive_seed(seed, "base_noise", &e));
+        if let Some(b) = base {
+            b.reset(index, derive_seed(seed, "base_noise", &e));
         }
         self.acc.clear();
         (self.ret, self.len, self.active) = (0.0, 0, true);
         Ok(())
     }
+}
+
+/// Steps every worker that has an action, the workers split into contiguous chunks over up to
+/// `threads` threads (the caller's included; physics only, no libtorch): the steps, `None` for
+/// the idle workers.
+fn step_workers(
+    workers: &mut [Worker],
+    actions: &[Option<Action>],
+    threads: usize,
+) -> Vec<Option<Result<Step, wiresort_env::EnvError>>> {
+    let step =
+        |ws: &mut [Worker], acts: &[Option<Action>]| -> Vec<Option<Result<Step, wiresort_env::EnvError>>> {
+            ws.iter_mut().zip(acts).map(|(w, a)| a.as_ref().map(|a| w.env.step(a))).collect()
+        };
+    let busy = actions.iter().filter(|a| a.is_some()).count();
+    let threads = threads.clamp(1, busy.max(1));
+    if threads == 1 {
+        return step(workers, actions);
+    }
+    let per = workers.len().div_ceil(threads);
+    std::thread::scope(|scope| {
+        let mut chunks = workers.chunks_mut(per).zip(actions.chunks(per));
+        let (first_w, first_a) = chunks.next().expect("at least one worker");
+        let handles: Vec<_> = chunks.map(|(w, a)| scope.spawn(move || step(w, a))).collect();
+        let mut out = step(first_w, first_a);
+        for h in handles {
+            out.extend(h.join().expect("an env-stepping thread panicked"));
+        }
+        out
+    })
 }
 
 /// What a finished run reports.
@@ -309,12 +344,10 @@ pub fn train(
     let offline_probe = wiresort_dataset::DemoFile::open(&spec.dataset)?;
     let layout = offline_probe.meta().obs_layout.clone();
     drop(offline_probe);
-    let make_base = || -> Result<Option<Box<dyn Policy>>, RlError> {
-        base_dir.as_ref().map(|d| load_policy(d, Device::Cpu, &layout)).transpose().map_err(RlError::from)
-    };
-    // The first worker's base, loaded here for the action normaliser the replay data needs.
-    let mut first_base = Some(make_base()?);
-    let action_norm = match first_base.as_ref().and_then(|b| b.as_ref()) {
+    // One batch of `envs` base episodes: the re-planning ones share each network call.
+    let mut base: Option<Box<dyn PolicyBatch>> =
+        base_dir.as_ref().map(|d| load_policy_batch(d, Device::Cpu, &layout, cfg.envs)).transpose()?;
+    let action_norm = match base.as_ref() {
         Some(b) => b.action_norm().clone(),
         None => {
             Normalizer { kind: wiresort_policy::NormKind::Minmax, shift: vec![0.0; 7], scale: vec![1.0; 7] }
@@ -377,10 +410,6 @@ pub fn train(
         .map(|i| -> Result<Worker, RlError> {
             let mut w = Worker {
                 env: WireSortEnv::with_model(env_cfg.clone(), model.clone())?,
-                base: match first_base.take() {
-                    Some(b) => b,
-                    None => make_base()?,
-                },
                 acc: NStep::new(cfg.n_step, cfg.gamma),
                 obs: Vec::new(),
                 episode: p.worker_episodes[i],
@@ -388,7 +417,7 @@ pub fn train(
                 len: 0,
                 active: true,
             };
-            w.reset(cfg.seed, i)?;
+            w.reset(base.as_deref_mut(), cfg.seed, i)?;
             Ok(w)
         })
         .collect::<Result<_, _>>()?;
@@ -399,38 +428,79 @@ pub fn train(
     let mut draining = false;
     let dev = spec.device;
     while p.env_steps < cfg.steps {
-        let mut collected = 0u64;
-        for (i, w) in workers.iter_mut().enumerate() {
-            if !w.active {
-                continue;
-            }
-            let base = base_normalised(w.base.as_deref_mut(), &w.obs)?;
-            let base_n = base.norm;
-            let mut obs_n = w.obs.clone();
-            offline.obs_norm.normalize(&mut obs_n);
-            if let Some(t) = w.acc.ready(&obs_n, base_n) {
+        // Base actions of every active environment in one batched call, then the residuals of
+        // all of them in one actor forward: obs (M, D), base (M, 7) → residual (M, 7).
+        let obs: Vec<Option<&[f32]>> = workers.iter().map(|w| w.active.then_some(w.obs.as_slice())).collect();
+        let bases = base_batch_normalised(base.as_deref_mut(), &obs)?;
+        let acting: Vec<usize> = (0..workers.len()).filter(|&i| workers[i].active).collect();
+        let m = acting.len();
+        let mut obs_n = Vec::with_capacity(m);
+        for &i in &acting {
+            let w = &mut workers[i];
+            let base_n = bases[i].expect("an active worker has a base action").norm;
+            let mut o = w.obs.clone();
+            offline.obs_norm.normalize(&mut o);
+            if let Some(t) = w.acc.ready(&o, base_n) {
                 online.push(&t);
             }
-            let o = Tensor::from_slice(&obs_n).view([1, d as i64]).to_device(dev);
-            let b = Tensor::from_slice(&base_n).view([1, 7]).to_device(dev);
-            let r_t = agent.act(&o, &b, true, &mut explore_rng).to_device(Device::Cpu);
-            let mut r = [0f32; 7];
-            r_t.view([-1]).f_copy_data(&mut r, 7)?;
-            let levels = w.base.as_ref().and_then(|b| b.gripper_levels());
-            let (a_n, a_env) = executed_action(&base, &r, cfg.alpha, &action_norm, levels);
+            obs_n.push(o);
+        }
+        let base_n: Vec<f32> = acting.iter().flat_map(|&i| bases[i].expect("active").norm).collect();
+        let o = Tensor::from_slice(&obs_n.concat()).view([m as i64, d as i64]).to_device(dev);
+        let b = Tensor::from_slice(&base_n).view([m as i64, 7]).to_device(dev);
+        let r_t = agent.act(&o, &b, true, &mut explore_rng).to_device(Device::Cpu);
+        let mut r = vec![0f32; m * 7];
+        r_t.view([-1]).f_copy_data(&mut r, m * 7)?;
+        let levels = base.as_ref().and_then(|b| b.gripper_levels());
+        let mut actions: Vec<Option<Action>> = vec![None; workers.len()];
+        let mut executed = Vec::with_capacity(m);
+        for (k, &i) in acting.iter().enumerate() {
+            let r: [f32; 7] = r[k * 7..k * 7 + 7].try_into().expect("7 values");
+            let (a_n, a_env) =
+                executed_action(&bases[i].expect("active"), &r, cfg.alpha, &action_norm, levels);
             p.window.add_residual(&r, cfg.alpha);
-            let step = w.env.step(&Action(a_env))?;
-            w.acc.record(StepRecord { obs: obs_n, base: base_n, action: a_n, reward: step.reward });
+            actions[i] = Some(Action(a_env));
+            executed.push(a_n);
+        }
+        let mut steps = step_workers(&mut workers, &actions, cfg.threads);
+        let mut stepped = Vec::with_capacity(m);
+        for (k, &i) in acting.iter().enumerate() {
+            let step = steps[i].take().expect("an acting worker stepped")?;
+            let w = &mut workers[i];
+            let o = std::mem::take(&mut obs_n[k]);
+            w.acc.record(StepRecord {
+                obs: o,
+                base: bases[i].expect("active").norm,
+                action: executed[k],
+                reward: step.reward,
+            });
             (w.ret, w.len) = (w.ret + step.reward, w.len + 1);
-            collected += 1;
+            stepped.push(step);
+        }
+        let collected = m as u64;
+        // Truncated episodes bootstrap from the base action at their final observation.
+        let finals: Vec<Option<&[f32]>> = {
+            let mut f = vec![None; workers.len()];
+            for (k, &i) in acting.iter().enumerate() {
+                let s = &stepped[k];
+                if s.done() && !s.terminated {
+                    f[i] = Some(s.obs.as_slice());
+                }
+            }
+            f
+        };
+        let last_bases = if finals.iter().any(Option::is_some) {
+            base_batch_normalised(base.as_deref_mut(), &finals)?
+        } else {
+            vec![None; workers.len()]
+        };
+        for (k, step) in stepped.into_iter().enumerate() {
+            let i = acting[k];
+            let w = &mut workers[i];
             if step.done() {
                 let mut next_n = step.obs.clone();
                 offline.obs_norm.normalize(&mut next_n);
-                let last_base = if step.terminated {
-                    [0.0; 7]
-                } else {
-                    base_normalised(w.base.as_deref_mut(), &step.obs)?.norm
-                };
+                let last_base = last_bases[i].map_or([0.0; 7], |b| b.norm);
                 for t in w.acc.finish(step.terminated, &next_n, last_base) {
                     online.push(&t);
                 }
@@ -442,7 +512,7 @@ pub fn train(
                 if draining {
                     w.active = false;
                 } else {
-                    w.reset(cfg.seed, i)?;
+                    w.reset(base.as_deref_mut(), cfg.seed, i)?;
                 }
             } else {
                 w.obs = step.obs;
@@ -518,7 +588,7 @@ pub fn train(
                 &agent.critic.vs,
             )?;
             for (i, w) in workers.iter_mut().enumerate() {
-                w.reset(cfg.seed, i)?;
+                w.reset(base.as_deref_mut(), cfg.seed, i)?;
             }
         }
     }
@@ -600,4 +670,38 @@ fn load_state(
         });
     }
     Ok(p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn workers(n: usize) -> Vec<Worker> {
+        let cfg = EnvConfig::for_sticks(1);
+        let model = cfg.compile_model().unwrap();
+        (0..n)
+            .map(|i| {
+                let mut env = WireSortEnv::with_model(cfg.clone(), model.clone()).unwrap();
+                let obs = env.reset(i as u64).unwrap();
+                Worker { env, acc: NStep::new(1, 0.9), obs, episode: 0, ret: 0.0, len: 0, active: true }
+            })
+            .collect()
+    }
+
+    /// Stepping on several threads gives every worker the step it gets on one, idle ones none.
+    #[test]
+    fn threaded_env_steps_equal_serial_ones() {
+        let actions: Vec<Option<Action>> = (0..5)
+            .map(|i| (i != 2).then(|| Action([0.3 - 0.1 * i as f32, 0.1, -0.2, 0.0, 0.05, 0.0, 1.0])))
+            .collect();
+        let (mut one, mut three) = (workers(5), workers(5));
+        for _ in 0..3 {
+            let a = step_workers(&mut one, &actions, 1);
+            let b = step_workers(&mut three, &actions, 3);
+            for (x, y) in a.into_iter().zip(b) {
+                assert_eq!(x.map(Result::unwrap), y.map(Result::unwrap));
+            }
+        }
+        assert!(step_workers(&mut one, &actions, 2)[2].is_none(), "an idle worker does not step");
+    }
 }

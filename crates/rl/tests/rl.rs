@@ -144,6 +144,30 @@ fn residual_td3_is_reproducible_learns_and_resumes_exactly() {
     std::fs::remove_dir_all(d).ok();
 }
 
+/// Several environments share one batched base and one actor forward per step: the run is
+/// reproducible, resumes exactly, and collects from every environment.
+#[test]
+fn parallel_environments_are_reproducible_and_resume_exactly() {
+    let d = dir("envs");
+    let (data, base) = fixture(&d);
+    let cfg =
+        RlConfig { envs: 3, steps: 700, eval_every: 0, checkpoint_every: 100, ..tiny(Algo::ResidualTd3) };
+    let (a, b, c) = (d.join("a"), d.join("b"), d.join("c"));
+    assert!(go(&spec(&data, Some(&base), &a, cfg.clone(), false)).unwrap().env_steps >= 700);
+    go(&spec(&data, Some(&base), &b, cfg.clone(), false)).unwrap();
+    let ra = records(&a);
+    assert_eq!(ra, records(&b), "same seed, same metrics");
+    assert!(actor_bytes(&a) == actor_bytes(&b), "same seed, same actor");
+    let Some(Record::Train(last)) = ra.last() else { panic!("no record") };
+    assert!(last.episodes >= 3 && last.critic_updates > 0, "{last:?}");
+    let stop = go_until(&spec(&data, Some(&base), &c, cfg.clone(), false), 600);
+    assert!(stop.stopped && c.join(STATE_JSON).exists());
+    go(&spec(&data, Some(&base), &c, cfg, true)).unwrap();
+    assert_eq!(records(&c), ra, "resumed metrics equal the uninterrupted run's");
+    assert!(actor_bytes(&c) == actor_bytes(&a), "resumed actor equals the uninterrupted run's");
+    std::fs::remove_dir_all(d).ok();
+}
+
 fn go_until(s: &RunSpec, steps: u64) -> wiresort_rl::RunSummary {
     train(s, &mut |r| match r {
         Record::Train(t) if t.env_steps >= steps => ControlFlow::Break(()),

@@ -1,6 +1,8 @@
-//! `wiresort bench env`.
+//! `wiresort bench`: env, train, rl and residual throughput.
 
-use anyhow::Result;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
 use clap::Args;
 use wiresort_env::bench::bench_env;
 
@@ -222,4 +224,125 @@ pub fn rl(args: &BenchRlArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// Arguments of `bench residual`.
+#[derive(Args, Debug)]
+pub struct BenchResidualArgs {
+    /// Frozen base policy of the loop (the committed N = 1 DPFM-BC by default).
+    #[arg(long, value_name = "RUN_DIR", default_value = "results/n1_dpfm_obs")]
+    base: PathBuf,
+    /// Demonstrations for the offline half of the batches (default: 20 expert demos collected
+    /// for the base's task into a temporary folder first).
+    #[arg(long, value_name = "FILE")]
+    dataset: Option<PathBuf>,
+    /// Parallel environment counts to time (comma-separated).
+    #[arg(long, value_delimiter = ',', default_value = "1,8")]
+    envs: Vec<usize>,
+    /// Presets to time (comma-separated).
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "cpu,study")]
+    presets: Vec<crate::commands::rl::Preset>,
+    /// Timed env steps with updates per point (after as many steps without updates).
+    #[arg(long, default_value_t = 400)]
+    steps: u64,
+    /// Threads (libtorch and env stepping).
+    #[arg(long, default_value_t = 2)]
+    threads: usize,
+}
+
+/// Times the real residual TD3 loop (env stepping, base inference, residual actor, replay and
+/// updates) for each preset and environment count: env steps per second in a window before
+/// updates start (env + base + actor) and in the windows after (the whole loop).
+pub fn residual(args: &BenchResidualArgs) -> Result<()> {
+    use wiresort_rl::{RlConfig, train};
+    let tmp = std::env::temp_dir().join(format!("wiresort-bench-residual-{}", std::process::id()));
+    let _cleanup = RemoveOnDrop(tmp.clone());
+    std::fs::create_dir_all(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+    let dataset = match &args.dataset {
+        Some(d) => d.clone(),
+        None => {
+            let meta = wiresort_policy::checkpoint::load_meta(&args.base)
+                .with_context(|| format!("--base {}: not a BC checkpoint", args.base.display()))?;
+            let env = meta.task();
+            let out = tmp.join("demos.h5");
+            let opts = wiresort_dataset::CollectOptions {
+                oracle: wiresort_oracle::OracleConfig::for_env(&env),
+                env,
+                order: wiresort_oracle::OrderMode::Random,
+                demos: 20,
+                seed: 0,
+                workers: args.threads,
+                out: out.clone(),
+                failures_out: None,
+                overwrite: true,
+            };
+            wiresort_dataset::collect::collect(&opts, &|_| {})?;
+            out
+        }
+    };
+    println!(
+        "residual TD3 loop, base {}, {} threads, {} timed steps per point (env steps per second)",
+        args.base.display(),
+        args.threads,
+        args.steps
+    );
+    println!(
+        "{:<7} {:>5} {:>10} {:>16} {:>12} {:>14}",
+        "preset", "envs", "precision", "env+base+actor", "whole loop", "updates ms/step"
+    );
+    for &preset in &args.presets {
+        for &envs in &args.envs {
+            let warm = args.steps.max(envs as u64 * 2);
+            let config = RlConfig {
+                envs,
+                threads: args.threads,
+                steps: warm + args.steps,
+                learning_starts: warm,
+                warmup_steps: 0,
+                log_every: warm,
+                eval_every: 0,
+                checkpoint_every: u64::MAX / 2,
+                ..preset.config()
+            };
+            let out = tmp.join(format!("{preset:?}_{envs}"));
+            let spec = wiresort_rl::RunSpec {
+                dataset: dataset.clone(),
+                base: Some(args.base.clone()),
+                out,
+                config: config.clone(),
+                device: tch::Device::Cpu,
+                resume: false,
+                phase_detector: None,
+            };
+            let mut rates = Vec::new();
+            train::train(&spec, &mut |r| {
+                if let train::Record::Train(t) = r {
+                    rates.push(t.steps_per_s);
+                }
+                std::ops::ControlFlow::Continue(())
+            })?;
+            let (free, full) = (rates.first().copied().unwrap_or(0.0), rates.get(1).copied().unwrap_or(0.0));
+            let updates_ms =
+                if full > 0.0 && free > 0.0 { 1e3 * (1.0 / full - 1.0 / free) } else { f64::NAN };
+            println!(
+                "{:<7} {:>5} {:>10} {:>16.1} {:>12.1} {:>14.2}",
+                format!("{preset:?}").to_lowercase(),
+                envs,
+                format!("{:?}", config.precision).to_lowercase(),
+                free,
+                full,
+                updates_ms
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Removes a temporary folder when dropped.
+struct RemoveOnDrop(PathBuf);
+
+impl Drop for RemoveOnDrop {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
 }

@@ -21,6 +21,16 @@ pub enum Preset {
     Study,
 }
 
+impl Preset {
+    /// The preset's hyper-parameters.
+    pub fn config(self) -> RlConfig {
+        match self {
+            Preset::Cpu => RlConfig::cpu(),
+            Preset::Study => RlConfig::study(),
+        }
+    }
+}
+
 /// Reward on the command line.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RewardArg {
@@ -131,8 +141,7 @@ impl RlArgs {
         } else {
             match (algo, self.preset) {
                 (Algo::Sac, _) => RlConfig::sac(),
-                (_, Preset::Cpu) => RlConfig::cpu(),
-                (_, Preset::Study) => RlConfig::study(),
+                (_, p) => p.config(),
             }
         };
         let mut c = match &self.config {
