@@ -5,6 +5,8 @@
 use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor, nn, nn::Module};
 
+use crate::conv::ConvPath;
+use crate::dpfm::UnetVelocity;
 use crate::flow::flow_loss;
 use crate::mlp::{Mlp, MlpConfig};
 use crate::optim::{AdamW, AdamWConfig};
@@ -21,6 +23,8 @@ pub enum BenchNet {
         unet: UnetConfig,
         /// Chunk horizon H.
         horizon: usize,
+        /// How the convolutions are computed.
+        conv: ConvPath,
     },
 }
 
@@ -74,14 +78,15 @@ pub fn bench_train(
                 m.forward(&x.index_select(0, idx)).mse_loss(&y.index_select(0, idx), tch::Reduction::Mean)
             })
         }
-        BenchNet::Unet { unet, horizon } => {
+        BenchNet::Unet { unet, horizon, conv } => {
             let m = std::rc::Rc::new(Unet1d::new(&vs.root(), 7, input_dim, unet));
+            let conv = *conv;
             let (m2, h, d) = (m.clone(), *horizon as i64, input_dim as i64);
             sample = Some(Box::new(move || {
                 let a0 = Tensor::randn([1, h, 7], (Kind::Float, dev));
                 let _ = tch::no_grad(|| {
                     crate::flow::euler_sample(
-                        m2.as_ref(),
+                        &UnetVelocity(m2.as_ref(), conv),
                         &a0,
                         &Tensor::zeros([1, d], (Kind::Float, dev)),
                         20,
@@ -94,7 +99,14 @@ pub fn bench_train(
             Box::new(move |idx| {
                 let a1 = y.index_select(0, idx);
                 let tau = Tensor::rand([batch as i64], (Kind::Float, dev));
-                flow_loss(m.as_ref(), &a1, &mask, &x.index_select(0, idx), &a1.randn_like(), &tau)
+                flow_loss(
+                    &UnetVelocity(m.as_ref(), conv),
+                    &a1,
+                    &mask,
+                    &x.index_select(0, idx),
+                    &a1.randn_like(),
+                    &tau,
+                )
             })
         }
     };
@@ -127,7 +139,7 @@ pub fn bench_train(
         steps_per_second: steps as f64 / secs,
         ms_per_step: 1e3 * secs / steps as f64,
         gflop_per_step: match net {
-            BenchNet::Unet { unet, horizon } => {
+            BenchNet::Unet { unet, horizon, .. } => {
                 Some(3.0 * batch as f64 * unet.forward_flops(7, input_dim, *horizon) / 1e9)
             }
             BenchNet::Mlp(_) => None,

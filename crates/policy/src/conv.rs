@@ -11,7 +11,8 @@
 use tch::{Tensor, nn, nn::Module};
 
 /// How convolutions are computed (the same function up to float rounding, ~1e-6 relative).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum ConvPath {
     /// libtorch's `conv1d` / `conv_transpose1d` (autograd, training).
     #[default]

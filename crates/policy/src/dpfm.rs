@@ -15,6 +15,7 @@ use wiresort_env::Rng;
 use crate::checkpoint::{self, CheckpointMeta, ModelConfig};
 use crate::chunks::{ChunkConfig, chunk_targets};
 use crate::condition::{Condition, ContextDropout, ContextTraining};
+use crate::conv::ConvPath;
 use crate::data::{Split, normalized_tensor};
 use crate::error::PolicyError;
 use crate::fit::{EpochMetrics, Objective, TrainConfig, TrainReport, fit};
@@ -73,6 +74,15 @@ impl Default for DpfmConfig {
 impl Velocity for Unet1d {
     fn velocity(&self, a: &Tensor, tau: &Tensor, cond: &Tensor) -> Tensor {
         self.forward(a, tau, cond)
+    }
+}
+
+/// The U-Net as a velocity field with its convolutions computed along `.1`.
+pub struct UnetVelocity<'a>(pub &'a Unet1d, pub ConvPath);
+
+impl Velocity for UnetVelocity<'_> {
+    fn velocity(&self, a: &Tensor, tau: &Tensor, cond: &Tensor) -> Tensor {
+        self.0.forward_with(a, tau, cond, self.1)
     }
 }
 

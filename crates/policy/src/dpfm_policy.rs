@@ -18,8 +18,9 @@ use crate::batch::PolicyBatch;
 use crate::checkpoint::{META, ModelConfig, load_meta};
 use crate::chunks::ChunkConfig;
 use crate::conv::ConvPath;
+use crate::dpfm::UnetVelocity;
 use crate::error::PolicyError;
-use crate::flow::{Velocity, euler_sample};
+use crate::flow::euler_sample;
 use crate::policy::{InputPipeline, Policy, load_weights};
 use crate::unet::Unet1d;
 
@@ -79,15 +80,6 @@ pub struct DpfmPolicy {
     /// for a batch (see [`crate::conv`]).
     conv_path: ConvPath,
     episodes: Vec<Episode>,
-}
-
-/// The U-Net as a velocity field, its convolutions computed along a chosen path.
-struct Along<'a>(&'a Unet1d, ConvPath);
-
-impl Velocity for Along<'_> {
-    fn velocity(&self, a: &Tensor, tau: &Tensor, cond: &Tensor) -> Tensor {
-        self.0.forward_with(a, tau, cond, self.1)
-    }
 }
 
 impl std::fmt::Debug for DpfmPolicy {
@@ -169,7 +161,7 @@ impl DpfmPolicy {
         let out = tch::no_grad(|| {
             let a0 = Tensor::from_slice(&noise.concat()).view([b, h as i64, 7]).to_device(self.device);
             let cond = Tensor::from_slice(&x.concat()).view([b, -1]).to_device(self.device);
-            euler_sample(&Along(&self.net, self.conv_path), &a0, &cond, self.chunk.steps)
+            euler_sample(&UnetVelocity(&self.net, self.conv_path), &a0, &cond, self.chunk.steps)
                 .to_kind(Kind::Float)
                 .to_device(Device::Cpu)
         });

@@ -159,11 +159,12 @@ pub fn bench_ensemble_layout(cfg: &RlConfig, obs_dim: usize, steps: usize) -> La
     LayoutBench { batched: a, separate: b, manual: m }
 }
 
-/// The configs `wiresort bench rl` compares: the study's and the CPU preset, each in f32 and bf16.
-pub fn bench_configs() -> Vec<(String, RlConfig)> {
+/// The configs `wiresort bench rl` compares: the study's and the CPU preset, each in the given
+/// precisions.
+pub fn bench_configs(precisions: &[Precision]) -> Vec<(String, RlConfig)> {
     let mut out = Vec::new();
     for (name, c) in [("study", RlConfig::study()), ("cpu", RlConfig::cpu())] {
-        for p in [Precision::F32, Precision::Bf16] {
+        for &p in precisions {
             out.push((format!("{name} {:?}", p).to_lowercase(), RlConfig { precision: p, ..c.clone() }));
         }
     }

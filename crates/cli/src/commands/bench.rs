@@ -43,6 +43,15 @@ pub enum NetArg {
     Unet,
 }
 
+/// How `bench train` computes the U-Net's convolutions.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ConvArg {
+    /// libtorch's conv1d / conv_transpose1d (what training uses).
+    Library,
+    /// Pad, unfold and one matmul over all (sample, time) rows.
+    Matmul,
+}
+
 /// Arguments of `bench train`.
 #[derive(Args, Debug)]
 pub struct BenchTrainArgs {
@@ -73,6 +82,9 @@ pub struct BenchTrainArgs {
     /// U-Net chunk horizon.
     #[arg(long, default_value_t = 8)]
     horizon: usize,
+    /// U-Net convolutions: libtorch's conv ops, or pad + unfold + one matmul.
+    #[arg(long, value_enum, default_value_t = ConvArg::Library)]
+    conv: ConvArg,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -90,7 +102,11 @@ pub fn train(args: &BenchTrainArgs) -> Result<()> {
                 ..Default::default()
             };
             unet.validate().map_err(anyhow::Error::msg)?;
-            BenchNet::Unet { unet, horizon: args.horizon }
+            let conv = match args.conv {
+                ConvArg::Library => wiresort_policy::conv::ConvPath::Library,
+                ConvArg::Matmul => wiresort_policy::conv::ConvPath::Matmul,
+            };
+            BenchNet::Unet { unet, horizon: args.horizon, conv }
         }
     };
     let r = bench_train(&net, args.input_dim, args.batch, args.steps, args.warmup, args.threads);
@@ -172,6 +188,9 @@ pub struct BenchRlArgs {
     /// libtorch threads.
     #[arg(long, default_value_t = 2)]
     threads: usize,
+    /// Precisions to time (comma-separated; bf16 takes minutes on a CPU that emulates it).
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "f32,bf16")]
+    precisions: Vec<crate::commands::rl::PrecisionArg>,
 }
 
 /// Times the RL updates of the study's and the CPU preset's configs (f32 and bf16) against the
@@ -194,7 +213,8 @@ pub fn rl(args: &BenchRlArgs) -> Result<()> {
         "GFLOP/s",
         "of peak"
     );
-    for (name, c) in bench_configs() {
+    let precisions: Vec<wiresort_rl::Precision> = args.precisions.iter().map(|&p| p.into()).collect();
+    for (name, c) in bench_configs(&precisions) {
         let r = bench_updates(&c, args.obs_dim, args.steps);
         let peak = if c.precision == wiresort_rl::Precision::Bf16 { p16 } else { p32 };
         println!(
@@ -211,7 +231,7 @@ pub fn rl(args: &BenchRlArgs) -> Result<()> {
             100.0 * r.gflops / peak
         );
     }
-    for (name, c) in bench_configs() {
+    for (name, c) in bench_configs(&precisions) {
         let l = bench_ensemble_layout(&c, args.obs_dim, args.steps);
         println!(
             "{name}: critic ensemble forward+backward, one batched network {:.2} ms vs {} separate {:.2} ms (ratio {:.2}); batched, fused + hand-written backward {:.2} ms (autograd/hand-written {:.2})",

@@ -49,6 +49,15 @@ pub enum PrecisionArg {
     Bf16,
 }
 
+impl From<PrecisionArg> for Precision {
+    fn from(p: PrecisionArg) -> Self {
+        match p {
+            PrecisionArg::F32 => Precision::F32,
+            PrecisionArg::Bf16 => Precision::Bf16,
+        }
+    }
+}
+
 /// Options shared by the RL commands. Values apply in this order: `--preset` (on `--resume`: the
 /// run's stored config instead), then `--config` (a JSON object with any of the config's fields),
 /// then the individual flags.
@@ -174,10 +183,7 @@ impl RlArgs {
             };
         }
         if let Some(p) = self.precision {
-            c.precision = match p {
-                PrecisionArg::F32 => Precision::F32,
-                PrecisionArg::Bf16 => Precision::Bf16,
-            };
+            c.precision = p.into();
         }
         c.validate()?;
         Ok(c)
