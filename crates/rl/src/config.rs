@@ -172,9 +172,12 @@ impl RlConfig {
     /// Settings sized for 2 CPU cores (the default): the study's algorithm with 2×256 networks,
     /// batch 256, 1 critic update per step at lr 3e-4, actor lr 1e-5, 5k warm-up, bf16 matmuls
     /// where the CPU has native bf16 ([`Precision::fastest_on_cpu`]; the resolved value is stored in
-    /// the run's `config.json`, so a resumed run keeps it).
+    /// the run's `config.json`, so a resumed run keeps it), and 8 environments per loop iteration
+    /// (one batched base call and actor forward for all of them: 1.37× the env steps per second of
+    /// one environment, the same success within sampling error; docs/results.md, issue 23).
     pub fn cpu() -> Self {
         Self {
+            envs: 8,
             hidden: vec![256, 256],
             critic_lr: 3e-4,
             actor_lr: 1e-5,

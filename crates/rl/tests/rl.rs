@@ -58,6 +58,7 @@ fn tiny(algo: Algo) -> RlConfig {
         eval_episodes: 1,
         checkpoint_every: 150,
         threads: 1,
+        envs: 1,
         precision: Precision::F32,
         ..RlConfig::cpu()
     };

@@ -88,7 +88,8 @@ pub struct RlArgs {
     /// Reward.
     #[arg(long, value_enum)]
     pub reward: Option<RewardArg>,
-    /// Parallel environments.
+    /// Parallel environments: each loop iteration steps all of them, with one batched base call
+    /// and one actor forward (cpu preset 8, study 1).
     #[arg(long)]
     pub envs: Option<usize>,
     /// Critic updates per env step.
