@@ -7,7 +7,12 @@
 //! failure at N = 3 with the study's centre grasp). Sliding the grasp a few centimetres along the
 //! stick clears the neighbour in most of those layouts.
 
+use wiresort_sim::mjcf::ROBOT_BASE;
+
 use crate::view::TaskView;
+
+/// Horizontal distance (m) from the robot's base beyond which nearer grasp points are preferred.
+const REACH: f64 = 0.72;
 
 /// Half-width (m) of a finger along the grasped object's axis (the finger boxes' half-size).
 const FINGER_HALF_WIDTH: f64 = 0.0105;
@@ -68,10 +73,11 @@ pub struct GraspChoice {
     pub opening: f64,
 }
 
-/// The grasp of stick `s`: at the centre, fingers as wide as `openings[0]`, when `slide` is 0 or
-/// that footprint is clear; else the first opening of `openings` (widest first) for which some
-/// offset within ±`slide` (in steps of 1 cm, the smallest first, positive side first) keeps the
-/// footprint clear of every other stick; if none does, the choice with the most clearance.
+/// The grasp of stick `s`: at the centre, fingers as wide as `openings[0]`, when `slide` is 0;
+/// else the first opening of `openings` (widest first) for which some offset within ±`slide` (in
+/// steps of 1 cm; those within [`REACH`] of the robot's base first, then by how far beyond it;
+/// then the smallest first, positive side first) keeps the footprint clear of every other stick;
+/// if none does, the choice with the most clearance.
 pub fn choose_grasp(v: &TaskView, s: usize, slide: f64, openings: &[f64]) -> GraspChoice {
     let first = openings.first().copied().unwrap_or(MAX_OPENING);
     let centre = GraspChoice { offset: 0.0, opening: first };
@@ -79,10 +85,19 @@ pub fn choose_grasp(v: &TaskView, s: usize, slide: f64, openings: &[f64]) -> Gra
         return centre;
     }
     let steps = (slide / STEP).round().max(1.0) as i32;
+    // Offsets by how far (whole cm) they take the hand beyond `REACH` of the robot's base, then
+    // by |offset| (positive side first): a grasp far out leaves the elbow at its limit after the
+    // lift, where the OSC cannot pull the hand back.
+    let mut order: Vec<i32> =
+        (0..=2 * steps).map(|k| if k % 2 == 1 { (k + 1) / 2 } else { -(k / 2) }).collect();
+    let beyond_cm = |i: i32| {
+        let p = point_on(v, s, slide * i as f64 / steps as f64);
+        (((p[0] - ROBOT_BASE[0]).hypot(p[1] - ROBOT_BASE[1]) - REACH).max(0.0) * 100.0).ceil() as i64
+    };
+    order.sort_by_key(|&i| beyond_cm(i));
     let mut best = (f64::NEG_INFINITY, centre);
     for &opening in openings {
-        for k in 0..=2 * steps {
-            let i = if k % 2 == 1 { (k + 1) / 2 } else { -(k / 2) };
+        for &i in &order {
             let choice = GraspChoice { offset: slide * i as f64 / steps as f64, opening };
             let free = clearance(v, s, choice.offset, opening);
             if free >= 0.0 {
@@ -150,6 +165,21 @@ mod tests {
         let w = choose_grasp(&flipped, 0, 0.06, &[0.08]).offset;
         let (p, q) = (point_on(&v, 0, u), point_on(&flipped, 0, w));
         assert!((p[0] - q[0]).abs() < 1e-12 && (p[1] - q[1]).abs() < 1e-12, "{p:?} {q:?}");
+    }
+
+    #[test]
+    fn a_stick_beyond_reach_is_grasped_on_its_near_half() {
+        // A clear stick pointing at the robot's base, its centre 0.77 m out: the grasp slides
+        // 5 cm towards the base (to 0.72 m), the nearest point within reach; without slides, or
+        // within reach, it stays at the centre.
+        let far = ROBOT_BASE[0] + 0.77;
+        let v = view(&[([far, 0.0], 0.0), ([far, 0.4], 0.0)]);
+        let u = choose_grasp(&v, 0, 0.06, &[0.08]).offset;
+        assert!((u + 0.05).abs() < 1e-12, "{u}");
+        assert!((point_on(&v, 0, u)[0] - ROBOT_BASE[0] - REACH).abs() < 1e-9);
+        assert_eq!(choose_grasp(&v, 0, 0.0, &[0.08]).offset, 0.0);
+        let near = view(&[([ROBOT_BASE[0] + 0.6, 0.0], 0.0), ([ROBOT_BASE[0] + 0.6, 0.4], 0.0)]);
+        assert_eq!(choose_grasp(&near, 0, 0.06, &[0.08]).offset, 0.0);
     }
 
     #[test]
