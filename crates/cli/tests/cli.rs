@@ -299,6 +299,17 @@ fn train_bc_and_dpfm_then_eval_smoke() {
     let o =
         stdout_json(&wiresort(&["eval", "--policy", "oracle", "--sticks", "1", "--episodes", "2", "--json"]));
     assert_eq!(o["success_rate"], 1.0);
+    // The whole residual loop on the DPFM base, one and two environments: a row each, with rates.
+    let bench = ["bench", "residual", "--base", dp, "--dataset", d, "--envs", "1,2", "--presets", "cpu"];
+    let o = wiresort(&[&bench[..], &["--steps", "8", "--threads", "1"]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    let rows: Vec<Vec<&str>> =
+        text.lines().filter(|l| l.starts_with("cpu")).map(|l| l.split_whitespace().collect()).collect();
+    assert_eq!(rows.len(), 2, "{text}");
+    for r in &rows {
+        assert!(r[3].parse::<f64>().unwrap() > 0.0 && r[4].parse::<f64>().unwrap() > 0.0, "{text}");
+    }
     std::fs::remove_dir_all(dir).ok();
 }
 

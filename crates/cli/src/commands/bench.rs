@@ -262,7 +262,8 @@ pub struct BenchResidualArgs {
     /// Presets to time (comma-separated).
     #[arg(long, value_enum, value_delimiter = ',', default_value = "cpu,study")]
     presets: Vec<crate::commands::rl::Preset>,
-    /// Timed env steps with updates per point (after as many steps without updates).
+    /// Timed env steps with updates per point (after as many steps without updates; at least
+    /// n + 1 per environment, n of the n-step returns).
     #[arg(long, default_value_t = 400)]
     steps: u64,
     /// Threads (libtorch and env stepping).
@@ -312,17 +313,20 @@ pub fn residual(args: &BenchResidualArgs) -> Result<()> {
     );
     for &preset in &args.presets {
         for &envs in &args.envs {
-            let warm = args.steps.max(envs as u64 * 2);
+            // Two windows of the same length: without updates, then with them (the online replay
+            // trails the env steps by the n-step window of every environment).
+            let base = preset.config();
+            let warm = args.steps.max((envs * (base.n_step + 1)) as u64);
             let config = RlConfig {
                 envs,
                 threads: args.threads,
-                steps: warm + args.steps,
-                learning_starts: warm,
+                steps: 2 * warm,
+                learning_starts: warm.saturating_sub((envs * base.n_step) as u64).max(1),
                 warmup_steps: 0,
                 log_every: warm,
                 eval_every: 0,
                 checkpoint_every: u64::MAX / 2,
-                ..preset.config()
+                ..base
             };
             let out = tmp.join(format!("{preset:?}_{envs}"));
             let spec = wiresort_rl::RunSpec {
