@@ -273,11 +273,9 @@ pub fn train_bc_on(
         .collect();
     let mut obj = BcObjective { groups, vs, net, context, obs_noise: cfg.obs_noise, meta };
     let mut config = serde_json::to_value(cfg).map_err(|e| PolicyError::Invalid(e.to_string()))?;
-    if let [_, more @ ..] = datasets
-        && !more.is_empty()
-    {
+    if datasets.len() > 1 {
         // The further datasets are part of the run: resuming with others is refused by `fit`.
-        let names: Vec<String> = more.iter().map(|d| d.display().to_string()).collect();
+        let names: Vec<String> = datasets[1..].iter().map(|d| d.display().to_string()).collect();
         config["also_datasets"] = serde_json::json!(names);
     }
     fit(run_dir, &cfg.train, &config, &mut obj, resume, on_epoch)

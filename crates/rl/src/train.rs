@@ -434,18 +434,18 @@ pub fn train(
         let bases = base_batch_normalised(base.as_deref_mut(), &obs)?;
         let acting: Vec<usize> = (0..workers.len()).filter(|&i| workers[i].active).collect();
         let m = acting.len();
-        let mut obs_n = Vec::with_capacity(m);
+        let (mut obs_n, mut base_n) = (Vec::with_capacity(m), Vec::with_capacity(m * 7));
         for &i in &acting {
             let w = &mut workers[i];
-            let base_n = bases[i].expect("an active worker has a base action").norm;
+            let b = bases[i].expect("an active worker has a base action").norm;
             let mut o = w.obs.clone();
             offline.obs_norm.normalize(&mut o);
-            if let Some(t) = w.acc.ready(&o, base_n) {
+            if let Some(t) = w.acc.ready(&o, b) {
                 online.push(&t);
             }
             obs_n.push(o);
+            base_n.extend(b);
         }
-        let base_n: Vec<f32> = acting.iter().flat_map(|&i| bases[i].expect("active").norm).collect();
         let o = Tensor::from_slice(&obs_n.concat()).view([m as i64, d as i64]).to_device(dev);
         let b = Tensor::from_slice(&base_n).view([m as i64, 7]).to_device(dev);
         let r_t = agent.act(&o, &b, true, &mut explore_rng).to_device(Device::Cpu);
