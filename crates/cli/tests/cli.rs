@@ -275,11 +275,26 @@ fn train_bc_and_dpfm_then_eval_smoke() {
         assert_eq!(v["episodes"], 2);
         assert_eq!(v, stdout_json(&wiresort(&eval)), "same seed, same numbers");
     }
+    // DAgger: the BC policy acts and the expert labels; the new file starts with the old demos,
+    // and the old demos' resets are refused.
+    let r = run.to_str().unwrap();
+    let dag = dir.join("dagger.h5");
+    let g = dag.to_str().unwrap();
+    let dagger = ["collect", "--dagger", r, "--include", d, "--episodes", "1", "--out", g, "--quiet"];
+    let o = wiresort(&[&dagger[..], &["--seed", "5"]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(stdout_json(&wiresort(&["dataset", "info", g, "--json"]))["demos"], 3);
+    let o = wiresort(&[&dagger[..], &["--seed", "4", "--force"]].concat());
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--seed"));
+    assert_eq!(
+        stdout_json(&wiresort(&["dataset", "info", g, "--json"]))["demos"],
+        3,
+        "the refused run left it"
+    );
     // The checkpoint knows its task: another task or object count is refused by name.
     let meta: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("checkpoint.json")).unwrap()).unwrap();
     assert_eq!(meta["env"]["sticks"], 1, "the task is stored");
-    let r = run.to_str().unwrap();
     for (extra, says) in [
         (&["--task", "cables"][..], "trained on the sticks task"),
         (&["--sticks", "2"][..], "trained for 1 object"),

@@ -1,4 +1,7 @@
-//! `collect`: run the expert over the planned episodes, keep the successes, write the dataset.
+//! `collect`: run the expert over the planned episodes, keep the successes, write the dataset;
+//! [`collect_driven`]: the same with a learned policy executing the actions and the expert
+//! labelling every step (DAgger), every episode kept, optionally after the demos of an earlier
+//! file (the aggregate of the rounds).
 //!
 //! Episodes run in parallel in batches but are accepted and written strictly in plan order, so
 //! the file does not depend on the number of workers.
@@ -7,12 +10,13 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use wiresort_env::EnvConfig;
-use wiresort_oracle::batch::run_many;
+use wiresort_oracle::batch::{DriverFactory, run_many, run_many_driven};
 use wiresort_oracle::{Episode, ORACLE_VERSION, OracleConfig, OrderMode, permutations, plan};
 
 use crate::demo::Demo;
 use crate::error::DatasetError;
-use crate::schema::DatasetMeta;
+use crate::reader::DemoFile;
+use crate::schema::{CollectRound, DatasetMeta};
 use crate::writer::DemoWriter;
 
 /// What to collect.
@@ -37,6 +41,19 @@ pub struct CollectOptions {
     /// Replace `out` (and `failures_out`) when they exist; otherwise an existing file is refused
     /// before anything runs.
     pub overwrite: bool,
+    /// A dataset of the same task whose demos start the new file, in their order (the new
+    /// episodes follow; their reset seeds must differ from its).
+    pub include: Option<PathBuf>,
+}
+
+/// A policy executing the actions of a collection ([`collect_driven`]).
+pub struct Driven<'a> {
+    /// One driver per worker.
+    pub make_driver: &'a DriverFactory<'a>,
+    /// The checkpoint it runs (recorded in the file's `rounds`).
+    pub policy: String,
+    /// Probability that a step executes the expert's label instead (recorded).
+    pub beta: f64,
 }
 
 /// What a collection did.
@@ -68,12 +85,54 @@ pub fn meta_for(env: &EnvConfig, order: OrderMode, seed: u64, action_noise: f64)
         obs_layout: wiresort_env::ObsLayout::for_config(env),
         wiresort_version: env!("CARGO_PKG_VERSION").to_string(),
         action_noise,
+        rounds: Vec::new(),
     }
 }
 
 /// Runs the collection; `on_episode` sees every finished episode (for progress display).
 pub fn collect(
     opts: &CollectOptions,
+    on_episode: &(dyn Fn(&Episode) + Sync),
+) -> Result<CollectReport, DatasetError> {
+    collect_driven(opts, None, on_episode)
+}
+
+/// The demos of `opts.include`, checked to be of the same task, expert and order mode as the
+/// collection `meta` describes, with the rounds they came from.
+fn included(
+    path: &std::path::Path,
+    meta: &DatasetMeta,
+) -> Result<(Vec<Demo>, Vec<CollectRound>), DatasetError> {
+    let f = DemoFile::open(path)?;
+    let m = f.meta();
+    let mismatch = |object: &str, theirs: &str, ours: &str| DatasetError::Invalid {
+        path: path.to_path_buf(),
+        object: object.into(),
+        reason: format!(
+            "is {theirs}, this collection's is {ours}: --include takes a file of the same task and expert"
+        ),
+    };
+    if m.env_config_hash != meta.env_config_hash {
+        return Err(mismatch("/data.env_config_hash", &m.env_config_hash, &meta.env_config_hash));
+    }
+    if m.oracle_version != meta.oracle_version {
+        return Err(mismatch("/data.oracle_version", &m.oracle_version, &meta.oracle_version));
+    }
+    if m.order_mode != meta.order_mode {
+        return Err(mismatch("/data.order_mode", &m.order_mode, &meta.order_mode));
+    }
+    let demos = (0..f.len()).map(|i| f.demo(i)).collect::<Result<Vec<_>, _>>()?;
+    let rounds =
+        if m.rounds.is_empty() { vec![CollectRound::of_plain(m, demos.len())] } else { m.rounds.clone() };
+    Ok((demos, rounds))
+}
+
+/// [`collect`] with `driven`'s policy executing the actions (every episode is kept, success or
+/// not: the expert's labels of the states it reaches are the point) or, without `driven`, the
+/// expert; after the demos of `opts.include` when given.
+pub fn collect_driven(
+    opts: &CollectOptions,
+    driven: Option<&Driven<'_>>,
     on_episode: &(dyn Fn(&Episode) + Sync),
 ) -> Result<CollectReport, DatasetError> {
     let start = Instant::now();
@@ -116,8 +175,27 @@ pub fn collect(
     for p in std::iter::once(&opts.out).chain(&opts.failures_out) {
         wiresort_io::check_new_file(p, opts.overwrite)?;
     }
-    let meta = meta_for(&opts.env, opts.order, opts.seed, noise);
+    let mut meta = meta_for(&opts.env, opts.order, opts.seed, noise);
+    let (base, mut rounds) = match &opts.include {
+        Some(p) => included(p, &meta)?,
+        None => (Vec::new(), Vec::new()),
+    };
+    if driven.is_some() || opts.include.is_some() {
+        rounds.push(CollectRound {
+            demos: opts.demos,
+            seed: opts.seed,
+            action_noise: noise,
+            policy: driven.map(|d| d.policy.clone()),
+            beta: driven.map_or(1.0, |d| d.beta),
+        });
+        meta.rounds = rounds;
+    }
     let mut writer = DemoWriter::create(&opts.out, &meta)?;
+    for demo in &base {
+        writer.write(demo)?;
+    }
+    let target = base.len() + opts.demos;
+    let base_seeds: std::collections::HashSet<u64> = base.iter().map(|d| d.seed).collect();
     let mut failed = match &opts.failures_out {
         Some(p) => Some(DemoWriter::create(p, &meta)?),
         None => None,
@@ -125,7 +203,7 @@ pub fn collect(
     // Random order keeps exact balance: a quota of demos per permutation.
     let quota: Vec<usize> = (0..k).map(|i| opts.demos / k + usize::from(i < opts.demos % k)).collect();
     let mut taken = vec![0usize; k];
-    let max_attempts = 3 * opts.demos + 50;
+    let max_attempts = if driven.is_some() { opts.demos } else { 3 * opts.demos + 50 };
     let workers = if opts.workers == 0 {
         std::thread::available_parallelism().map_or(1, |n| n.get())
     } else {
@@ -133,7 +211,7 @@ pub fn collect(
     };
     let batch = (8 * workers).div_ceil(k) * k;
     let (mut attempts, mut failures, mut transitions) = (0usize, 0usize, 0u64);
-    while writer.len() < opts.demos {
+    while writer.len() < target {
         if attempts >= max_attempts {
             return Err(DatasetError::Invalid {
                 path: opts.out.clone(),
@@ -145,9 +223,33 @@ pub fn collect(
                 ),
             });
         }
-        let plans = plan(opts.order, n, opts.seed, attempts + batch).split_off(attempts);
-        let episodes = run_many(&opts.env, &opts.oracle, &plans, opts.workers, on_episode)?;
+        let end = if driven.is_some() { max_attempts.min(attempts + batch) } else { attempts + batch };
+        let plans = plan(opts.order, n, opts.seed, end).split_off(attempts);
+        if let Some(p) = plans.iter().find(|p| base_seeds.contains(&p.seed)) {
+            return Err(DatasetError::Invalid {
+                path: opts.out.clone(),
+                object: "--seed".into(),
+                reason: format!(
+                    "episode {} would reset like a demo of --include (reset seed {}): collect with another --seed",
+                    p.index, p.seed
+                ),
+            });
+        }
+        let episodes = match driven {
+            Some(d) => {
+                run_many_driven(&opts.env, &opts.oracle, &plans, opts.workers, d.make_driver, on_episode)?
+            }
+            None => run_many(&opts.env, &opts.oracle, &plans, opts.workers, on_episode)?,
+        };
         attempts += plans.len();
+        if driven.is_some() {
+            for ep in &episodes {
+                failures += usize::from(!ep.success);
+                transitions += ep.len() as u64;
+                writer.write(&Demo::from_episode(ep))?;
+            }
+            continue;
+        }
         for group in episodes.chunks(if opts.order == OrderMode::Paired { k } else { 1 }) {
             for ep in group.iter().filter(|e| !e.success) {
                 failures += 1;
@@ -155,7 +257,7 @@ pub fn collect(
                     w.write(&Demo::from_episode(ep))?;
                 }
             }
-            if writer.len() >= opts.demos || !group.iter().all(|e| e.success) {
+            if writer.len() >= target || !group.iter().all(|e| e.success) {
                 continue;
             }
             if opts.order == OrderMode::Random {

@@ -81,6 +81,12 @@ impl DemoFile {
             } else {
                 0.0
             },
+            rounds: if data.attr("rounds").is_ok() {
+                serde_json::from_str(&read_str_attr(&data, path, "/data", "rounds")?)
+                    .map_err(|e| invalid("/data.rounds", e.to_string()))?
+            } else {
+                Vec::new()
+            },
             obs_layout: layout,
             env_config,
         };

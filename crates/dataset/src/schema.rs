@@ -33,6 +33,35 @@ pub struct DatasetMeta {
     pub wiresort_version: String,
     /// Std of the noise on executed arm actions during collection (0: none).
     pub action_noise: f64,
+    /// The collections a file was built from, in file order, when it was built from more than
+    /// one or its episodes were driven by a policy (DAgger rounds); empty for one expert
+    /// collection (attribute `rounds`, JSON, written only when non-empty).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rounds: Vec<CollectRound>,
+}
+
+/// One collection behind a file of several ([`DatasetMeta::rounds`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CollectRound {
+    /// Demos it added.
+    pub demos: usize,
+    /// Its run seed.
+    pub seed: u64,
+    /// Std of its action noise (expert-driven collections).
+    pub action_noise: f64,
+    /// The checkpoint whose policy executed the actions while the expert labelled every step
+    /// (DAgger); `None`: the expert executed its own.
+    pub policy: Option<String>,
+    /// Probability that a step executed the expert's label instead of the policy's action.
+    pub beta: f64,
+}
+
+impl CollectRound {
+    /// The single expert collection a file without `rounds` holds.
+    pub fn of_plain(meta: &DatasetMeta, demos: usize) -> Self {
+        Self { demos, seed: meta.seed, action_noise: meta.action_noise, policy: None, beta: 1.0 }
+    }
 }
 
 impl DatasetMeta {

@@ -108,6 +108,14 @@ impl DemoWriter {
         write_str_attr(&data, p, "obs_index_map", &meta.obs_layout.to_json().to_string())?;
         write_str_attr(&data, p, "wiresort_version", &meta.wiresort_version)?;
         write_attr(&data, p, "action_noise", &meta.action_noise)?;
+        if !meta.rounds.is_empty() {
+            let rounds = serde_json::to_string(&meta.rounds).map_err(|e| DatasetError::Invalid {
+                path: tmp.clone(),
+                object: "/data.rounds".into(),
+                reason: e.to_string(),
+            })?;
+            write_str_attr(&data, p, "rounds", &rounds)?;
+        }
         Ok(Self {
             file: Some(file),
             data,

@@ -28,6 +28,7 @@ fn tiny_on(out: &Path, env: EnvConfig, order: OrderMode, demos: usize, workers: 
         out: out.to_path_buf(),
         failures_out: None,
         overwrite: false,
+        include: None,
     };
     let r = collect(&opts, &|_| {}).unwrap();
     assert_eq!(r.demos, demos);
@@ -255,6 +256,7 @@ fn noisy_collection_keeps_expert_labels_and_replays_exactly() {
         out: path.clone(),
         failures_out: None,
         overwrite: false,
+        include: None,
     };
     collect(&opts, &|_| {}).unwrap();
     let f = DemoFile::open(&path).unwrap();
@@ -267,5 +269,83 @@ fn noisy_collection_keeps_expert_labels_and_replays_exactly() {
     let bad =
         CollectOptions { oracle: OracleConfig { action_noise: -1.0, ..OracleConfig::default() }, ..opts };
     assert!(collect(&bad, &|_| {}).unwrap_err().to_string().contains("--action-noise"));
+    std::fs::remove_dir_all(d).ok();
+}
+
+/// A driver that holds the arm still (the gripper follows the expert): every episode it drives
+/// fails at the horizon, so the expert's labels are corrections of states no demo visits.
+struct Still;
+
+impl wiresort_oracle::Driver for Still {
+    fn reset(&mut self, _seed: u64) {}
+
+    fn action(
+        &mut self,
+        _obs: &[f32],
+        label: &wiresort_env::Action,
+    ) -> Result<wiresort_env::Action, wiresort_oracle::OracleError> {
+        Ok(wiresort_env::Action([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, label.0[6]]))
+    }
+}
+
+#[test]
+fn a_driven_collection_keeps_every_episode_after_the_included_demos() {
+    let d = dir("driven");
+    let env = EnvConfig { horizon: 150, ..EnvConfig::for_sticks(1) };
+    let base = d.join("base.h5");
+    tiny_on(&base, env.clone(), OrderMode::Fixed, 2, 1);
+    let opts = |out: &Path, seed: u64, workers: usize| CollectOptions {
+        oracle: OracleConfig::for_env(&env),
+        env: env.clone(),
+        order: OrderMode::Fixed,
+        demos: 2,
+        seed,
+        workers,
+        out: out.to_path_buf(),
+        failures_out: None,
+        overwrite: false,
+        include: Some(base.clone()),
+    };
+    let factory =
+        || -> Result<Box<dyn wiresort_oracle::Driver>, wiresort_oracle::OracleError> { Ok(Box::new(Still)) };
+    let driven = wiresort_dataset::Driven { make_driver: &factory, policy: "still".into(), beta: 0.0 };
+    let (one, two) = (d.join("one.h5"), d.join("two.h5"));
+    for (out, workers) in [(&one, 1), (&two, 2)] {
+        let r = wiresort_dataset::collect_driven(&opts(out, 6, workers), Some(&driven), &|_| {}).unwrap();
+        assert_eq!((r.demos, r.attempts, r.failures), (2, 2, 2), "both driven episodes kept, both failed");
+    }
+    assert_eq!(std::fs::read(&one).unwrap(), std::fs::read(&two).unwrap(), "byte-identical across workers");
+    let (f, b) = (DemoFile::open(&one).unwrap(), DemoFile::open(&base).unwrap());
+    assert_eq!(f.len(), 4);
+    for i in 0..2 {
+        assert_eq!(f.demo(i).unwrap(), b.demo(i).unwrap(), "the included demos come first, unchanged");
+    }
+    let rounds = &f.meta().rounds;
+    assert_eq!(rounds.len(), 2, "{rounds:?}");
+    assert_eq!((rounds[0].demos, rounds[0].policy.as_deref(), rounds[0].seed), (2, None, 5));
+    assert_eq!((rounds[1].demos, rounds[1].policy.as_deref(), rounds[1].seed), (2, Some("still"), 6));
+    let demo = f.demo(2).unwrap();
+    assert!(!demo.success && demo.len() == 150, "driven to the horizon");
+    let executed = demo.executed_actions.as_ref().expect("executed actions stored");
+    assert!(executed.columns().into_iter().take(6).all(|c| c.iter().all(|&v| v == 0.0)), "the driver acted");
+    assert!(demo.actions.column(2).iter().any(|&v| v != 0.0), "the labels are the expert's");
+    assert_eq!(replay(&f, 2).unwrap().max_state_deviation, 0.0, "replay uses the executed actions");
+    // A plain file has no rounds attribute; reusing the included demos' resets is refused.
+    assert!(b.meta().rounds.is_empty());
+    let e = wiresort_dataset::collect_driven(&opts(&d.join("same.h5"), 5, 1), Some(&driven), &|_| {})
+        .unwrap_err();
+    assert!(e.to_string().contains("--seed"), "{e}");
+    // Another task's file is refused by name.
+    let other = d.join("n2.h5");
+    tiny(&other, 2, OrderMode::Fixed, 1, 1);
+    let e = wiresort_dataset::collect_driven(
+        &CollectOptions { include: Some(other.clone()), ..opts(&d.join("x.h5"), 6, 1) },
+        Some(&driven),
+        &|_| {},
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("n2.h5") && e.contains("env_config_hash"), "{e}");
+    assert!(!d.join("same.h5").exists() && !d.join("x.h5").exists(), "nothing written on refusal");
     std::fs::remove_dir_all(d).ok();
 }

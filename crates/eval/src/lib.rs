@@ -6,6 +6,7 @@
 //! Episodes run in parallel, one environment and one policy per worker, and the report does not
 //! depend on the number of workers.
 
+pub mod dagger;
 pub mod event_phases;
 pub mod phase_audit;
 
@@ -19,6 +20,7 @@ use wiresort_env::{EnvConfig, EnvError, WireSortEnv};
 use wiresort_oracle::{Expert, ObjectGeometry, OracleConfig, PhaseTracker, TaskView};
 use wiresort_policy::{PhaseDetector, Policy, PolicyError};
 
+pub use dagger::PolicyDriver;
 pub use phase_audit::PhaseAudit;
 use phase_audit::RolloutLabels;
 

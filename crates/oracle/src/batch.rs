@@ -4,17 +4,43 @@ use rayon::prelude::*;
 use wiresort_env::{EnvConfig, WireSortEnv};
 
 use crate::config::OracleConfig;
-use crate::episode::{Episode, run_expert};
+use crate::episode::{ActionNoise, Driver, Episode, run_driven};
 use crate::error::OracleError;
 use crate::order::PlannedEpisode;
 
-/// Runs every planned episode on `workers` threads (0: one per core). Results are in plan order
-/// and do not depend on `workers`; `on_done` is called (from worker threads) after each episode.
+/// Makes one worker's [`Driver`] (each worker thread gets its own).
+pub type DriverFactory<'a> = dyn Fn() -> Result<Box<dyn Driver>, OracleError> + Sync + 'a;
+
+/// Runs every planned episode on `workers` threads (0: one per core), the expert executing its
+/// own actions with `oracle_cfg.action_noise`. Results are in plan order and do not depend on
+/// `workers`; `on_done` is called (from worker threads) after each episode.
 pub fn run_many(
     env_cfg: &EnvConfig,
     oracle_cfg: &OracleConfig,
     plans: &[PlannedEpisode],
     workers: usize,
+    on_done: &(dyn Fn(&Episode) + Sync),
+) -> Result<Vec<Episode>, OracleError> {
+    let noise = oracle_cfg.action_noise;
+    run_many_driven(
+        env_cfg,
+        oracle_cfg,
+        plans,
+        workers,
+        &move || Ok(Box::new(ActionNoise::new(noise))),
+        on_done,
+    )
+}
+
+/// [`run_many`] with the actions executed by the drivers `make_driver` builds (one per worker),
+/// the expert labelling every step. The results do not depend on `workers` as long as a
+/// driver's actions depend only on its episode (its `reset` seed and observations).
+pub fn run_many_driven(
+    env_cfg: &EnvConfig,
+    oracle_cfg: &OracleConfig,
+    plans: &[PlannedEpisode],
+    workers: usize,
+    make_driver: &DriverFactory<'_>,
     on_done: &(dyn Fn(&Episode) + Sync),
 ) -> Result<Vec<Episode>, OracleError> {
     env_cfg.validate().map_err(wiresort_env::EnvError::from)?;
@@ -27,10 +53,14 @@ pub fn run_many(
         plans
             .par_iter()
             .map_init(
-                || WireSortEnv::with_model(env_cfg.clone(), model.clone()),
-                |env, plan| {
-                    let env = env.as_mut().map_err(|e| OracleError::EnvSetup(e.to_string()))?;
-                    let ep = run_expert(env, plan, oracle_cfg)?;
+                || -> Result<_, OracleError> {
+                    let env = WireSortEnv::with_model(env_cfg.clone(), model.clone())
+                        .map_err(|e| OracleError::EnvSetup(e.to_string()))?;
+                    Ok((env, make_driver()?))
+                },
+                |worker, plan| {
+                    let (env, driver) = worker.as_mut().map_err(|e| OracleError::EnvSetup(e.to_string()))?;
+                    let ep = run_driven(env, plan, oracle_cfg, driver.as_mut())?;
                     on_done(&ep);
                     Ok(ep)
                 },

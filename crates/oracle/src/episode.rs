@@ -104,11 +104,67 @@ pub fn physical_order(planned: &[usize], before: &[(usize, usize)]) -> Vec<usize
     out
 }
 
-/// Runs the expert from `plan`'s reset until the episode ends (success, horizon or divergence).
+/// Who executes the actions of a recorded episode while the expert labels every step: the
+/// expert itself with optional action noise ([`ActionNoise`], DART-style collection), or a
+/// learned policy (DAgger-style collection, where the labels are the expert's corrections of the
+/// states the policy visits).
+pub trait Driver: Send {
+    /// Starts the episode with reset seed `seed` (any noise of the driver follows it).
+    fn reset(&mut self, seed: u64);
+    /// The action executed in the state whose observation is `obs`; `label` is the expert's
+    /// action for the same state.
+    fn action(&mut self, obs: &[f32], label: &Action) -> Result<Action, OracleError>;
+}
+
+/// The expert's own actions plus Gaussian noise of std `std` on the six arm dimensions
+/// (clamped to [−1, 1]); the gripper command stays the label's. `std` 0 executes the labels.
+#[derive(Debug, Clone)]
+pub struct ActionNoise {
+    std: f64,
+    rng: wiresort_env::Rng,
+}
+
+impl ActionNoise {
+    /// Noise of std `std` (its stream is re-seeded by every [`Driver::reset`]).
+    pub fn new(std: f64) -> Self {
+        Self { std, rng: wiresort_env::Rng::substream(0, "action_noise", &[]) }
+    }
+}
+
+impl Driver for ActionNoise {
+    fn reset(&mut self, seed: u64) {
+        self.rng = wiresort_env::Rng::substream(seed, "action_noise", &[]);
+    }
+
+    fn action(&mut self, _obs: &[f32], label: &Action) -> Result<Action, OracleError> {
+        let mut executed = *label;
+        if self.std > 0.0 {
+            for v in &mut executed.0[..6] {
+                *v = (*v + (self.std * self.rng.normal()) as f32).clamp(-1.0, 1.0);
+            }
+        }
+        Ok(executed)
+    }
+}
+
+/// Runs the expert from `plan`'s reset until the episode ends (success, horizon or divergence),
+/// executing its actions with `cfg.action_noise`.
 pub fn run_expert(
     env: &mut WireSortEnv,
     plan: &PlannedEpisode,
     cfg: &OracleConfig,
+) -> Result<Episode, OracleError> {
+    run_driven(env, plan, cfg, &mut ActionNoise::new(cfg.action_noise))
+}
+
+/// Runs one episode from `plan`'s reset in which `driver` executes the actions and the expert
+/// labels every step (its action, phase and active object for the state reached), until the
+/// episode ends.
+pub fn run_driven(
+    env: &mut WireSortEnv,
+    plan: &PlannedEpisode,
+    cfg: &OracleConfig,
+    driver: &mut dyn Driver,
 ) -> Result<Episode, OracleError> {
     let n = env.config().sticks;
     let mut sorted = plan.order.clone();
@@ -134,16 +190,11 @@ pub fn run_expert(
         success: false,
         divergence: None,
     };
-    let mut noise = wiresort_env::Rng::substream(plan.seed, "action_noise", &[]);
+    driver.reset(plan.seed);
     loop {
         let step = expert.act(&env.privileged());
         ep.states.push(env.sim_state());
-        let mut executed = step.action;
-        if cfg.action_noise > 0.0 {
-            for v in &mut executed.0[..6] {
-                *v = (*v + (cfg.action_noise * noise.normal()) as f32).clamp(-1.0, 1.0);
-            }
-        }
+        let executed = driver.action(ep.obs.last().map_or(&[][..], Vec::as_slice), &step.action)?;
         let out = env.step(&executed)?;
         ep.actions.push(step.action);
         ep.executed.push(executed);

@@ -29,4 +29,7 @@ pub enum OracleError {
     /// The environment failed.
     #[error(transparent)]
     Env(#[from] wiresort_env::EnvError),
+    /// The driver of a driven episode (a learned policy) failed.
+    #[error("the policy driving the episode failed: {0}")]
+    Driver(String),
 }

@@ -5,7 +5,8 @@
 //!   `(action, phase, active stick)` each step.
 //! - [`PhaseTracker`]: the same [`PhaseMachine`] fed observations through the env's index map.
 //! - [`OrderMode`] / [`plan`]: fixed, balanced random and paired stick orders.
-//! - [`run_expert`]: one recorded episode.
+//! - [`run_expert`]: one recorded episode; [`run_driven`]: one in which a [`Driver`] (e.g. a
+//!   learned policy) acts and the expert labels every step.
 
 pub mod batch;
 pub mod config;
@@ -21,7 +22,7 @@ pub mod tracker;
 pub mod view;
 
 pub use config::OracleConfig;
-pub use episode::{Episode, run_expert};
+pub use episode::{ActionNoise, Driver, Episode, run_driven, run_expert};
 pub use error::OracleError;
 pub use expert::{Expert, ExpertStep};
 pub use fsm::{PhaseMachine, StickOrder};

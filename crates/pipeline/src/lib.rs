@@ -259,6 +259,7 @@ pub fn run(
             out,
             failures_out: None,
             overwrite: false,
+            include: None,
         };
         let done = std::sync::atomic::AtomicUsize::new(0);
         let total = c.demos;

@@ -58,6 +58,7 @@ pub fn collect(
         out: out.clone(),
         failures_out: None,
         overwrite,
+        include: None,
     };
     let report = py.detach(|| wiresort_dataset::collect(&opts, &|_| {})).map_err(value_error)?;
     serde_json::to_string(&report).map_err(|e| PyValueError::new_err(e.to_string()))

@@ -33,6 +33,7 @@ fn fixture(d: &Path) -> (PathBuf, PathBuf) {
         out: data.clone(),
         failures_out: None,
         overwrite: false,
+        include: None,
     };
     collect(&opts, &|_| {}).unwrap();
     let base = d.join("base");

@@ -296,6 +296,7 @@ pub fn residual(args: &BenchResidualArgs) -> Result<()> {
                 out: out.clone(),
                 failures_out: None,
                 overwrite: true,
+                include: None,
             };
             wiresort_dataset::collect::collect(&opts, &|_| {})?;
             out

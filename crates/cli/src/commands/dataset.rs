@@ -5,7 +5,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::{Context, Result};
 use clap::Args;
-use wiresort_dataset::{CollectOptions, DemoFile, collect, replay, summarize};
+use wiresort_dataset::{CollectOptions, DemoFile, Driven, collect_driven, replay, summarize};
 use wiresort_oracle::{Episode, OracleConfig};
 
 use super::oracle::{ExpertRunArgs, episode_bar};
@@ -29,6 +29,19 @@ pub struct CollectArgs {
     /// the demos visit its corrections; stored as `executed_actions` for replay.
     #[arg(long, default_value_t = 0.0)]
     action_noise: f64,
+    /// DAgger: this checkpoint's policy (BC or RL run dir) executes the actions while the expert
+    /// labels every state it reaches; every episode is kept, success or not (--episodes counts
+    /// episodes). The task is the checkpoint's.
+    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["action_noise", "save_failures"])]
+    dagger: Option<PathBuf>,
+    /// With --dagger: probability that a step executes the expert's label instead of the
+    /// policy's action (DAgger's β; 0: the policy alone).
+    #[arg(long, default_value_t = 0.0, requires = "dagger")]
+    beta: f64,
+    /// Start --out with every demo of this dataset (same task, expert and --order), then add the
+    /// new episodes: the aggregate of DAgger rounds. Use another --seed than its episodes had.
+    #[arg(long, value_name = "FILE")]
+    include: Option<PathBuf>,
 }
 
 /// Arguments of `dataset info`.
@@ -99,7 +112,16 @@ pub fn chunks(args: &ChunksArgs) -> Result<()> {
 /// Runs the expert and writes the dataset.
 pub fn run_collect(args: &CollectArgs) -> Result<()> {
     let run = &args.run;
-    let env = run.task.load()?;
+    let env = match &args.dagger {
+        Some(dir) => {
+            let trained = wiresort_rl::policy::run_task(dir)?;
+            super::learn::checkpoint_task_at(&run.task, dir, trained, false)?
+        }
+        None => run.task.load()?,
+    };
+    if !(0.0..=1.0).contains(&args.beta) {
+        anyhow::bail!("--beta {} is not a probability (0–1)", args.beta);
+    }
     let opts = CollectOptions {
         oracle: OracleConfig { action_noise: args.action_noise, ..OracleConfig::for_env(&env) },
         env,
@@ -110,10 +132,31 @@ pub fn run_collect(args: &CollectArgs) -> Result<()> {
         out: args.out.clone(),
         failures_out: args.save_failures.clone(),
         overwrite: args.force,
+        include: args.include.clone(),
     };
+    let layout = wiresort_env::ObsLayout::for_config(&opts.env);
+    tch::set_num_threads(1);
+    let make_driver =
+        |dir: &std::path::Path| -> Result<Box<dyn wiresort_oracle::Driver>, wiresort_oracle::OracleError> {
+            let policy = wiresort_rl::policy::load_any(dir, tch::Device::Cpu, &layout).map_err(|e| {
+                wiresort_oracle::OracleError::Driver(format!("loading {}: {e}", dir.display()))
+            })?;
+            Ok(Box::new(wiresort_eval::PolicyDriver::new(policy, args.beta)))
+        };
+    let factory = args.dagger.as_deref().map(|dir| move || make_driver(dir));
+    let driven = match (&args.dagger, &factory) {
+        (Some(dir), Some(f)) => {
+            Some(Driven { make_driver: f, policy: dir.display().to_string(), beta: args.beta })
+        }
+        _ => None,
+    };
+    if let Some(dir) = &args.dagger {
+        // Fail before the workers start on a checkpoint that does not load.
+        make_driver(dir)?;
+    }
     let bar = episode_bar(run.episodes);
     let (done, ok) = (AtomicUsize::new(0), AtomicUsize::new(0));
-    let report = collect(&opts, &|ep: &Episode| {
+    let report = collect_driven(&opts, driven.as_ref(), &|ep: &Episode| {
         let d = done.fetch_add(1, Ordering::Relaxed) + 1;
         let s = ok.fetch_add(ep.success as usize, Ordering::Relaxed) + ep.success as usize;
         bar.update(

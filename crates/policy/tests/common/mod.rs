@@ -26,6 +26,7 @@ pub fn dataset(d: &Path, sticks: usize, demos: usize) -> PathBuf {
         out: out.clone(),
         failures_out: None,
         overwrite: false,
+        include: None,
     };
     collect(&opts, &|_| {}).unwrap();
     out
