@@ -54,6 +54,8 @@ pub struct Driven<'a> {
     pub policy: String,
     /// Probability that a step executes the expert's label instead (recorded).
     pub beta: f64,
+    /// Idle steps after which the expert takes over (recorded; `None`: never).
+    pub takeover_idle: Option<usize>,
 }
 
 /// What a collection did.
@@ -187,6 +189,7 @@ pub fn collect_driven(
             action_noise: noise,
             policy: driven.map(|d| d.policy.clone()),
             beta: driven.map_or(1.0, |d| d.beta),
+            takeover_idle: driven.and_then(|d| d.takeover_idle),
         });
         meta.rounds = rounds;
     }
@@ -237,7 +240,9 @@ pub fn collect_driven(
         }
         let episodes = match driven {
             Some(d) => {
-                run_many_driven(&opts.env, &opts.oracle, &plans, opts.workers, d.make_driver, on_episode)?
+                // The expert labels the policy's states: its phase follows the state.
+                let labeller = OracleConfig { resync: true, ..opts.oracle.clone() };
+                run_many_driven(&opts.env, &labeller, &plans, opts.workers, d.make_driver, on_episode)?
             }
             None => run_many(&opts.env, &opts.oracle, &plans, opts.workers, on_episode)?,
         };

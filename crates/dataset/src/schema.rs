@@ -55,12 +55,22 @@ pub struct CollectRound {
     pub policy: Option<String>,
     /// Probability that a step executed the expert's label instead of the policy's action.
     pub beta: f64,
+    /// Idle steps after which the expert took over the rest of a driven episode (absent: never).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub takeover_idle: Option<usize>,
 }
 
 impl CollectRound {
     /// The single expert collection a file without `rounds` holds.
     pub fn of_plain(meta: &DatasetMeta, demos: usize) -> Self {
-        Self { demos, seed: meta.seed, action_noise: meta.action_noise, policy: None, beta: 1.0 }
+        Self {
+            demos,
+            seed: meta.seed,
+            action_noise: meta.action_noise,
+            policy: None,
+            beta: 1.0,
+            takeover_idle: None,
+        }
     }
 }
 

@@ -308,7 +308,12 @@ fn a_driven_collection_keeps_every_episode_after_the_included_demos() {
     };
     let factory =
         || -> Result<Box<dyn wiresort_oracle::Driver>, wiresort_oracle::OracleError> { Ok(Box::new(Still)) };
-    let driven = wiresort_dataset::Driven { make_driver: &factory, policy: "still".into(), beta: 0.0 };
+    let driven = wiresort_dataset::Driven {
+        make_driver: &factory,
+        policy: "still".into(),
+        beta: 0.0,
+        takeover_idle: None,
+    };
     let (one, two) = (d.join("one.h5"), d.join("two.h5"));
     for (out, workers) in [(&one, 1), (&two, 2)] {
         let r = wiresort_dataset::collect_driven(&opts(out, 6, workers), Some(&driven), &|_| {}).unwrap();

@@ -20,7 +20,7 @@ use wiresort_env::{EnvConfig, EnvError, WireSortEnv};
 use wiresort_oracle::{Expert, ObjectGeometry, OracleConfig, PhaseTracker, TaskView};
 use wiresort_policy::{PhaseDetector, Policy, PolicyError};
 
-pub use dagger::PolicyDriver;
+pub use dagger::{PolicyDriver, Takeover};
 pub use phase_audit::PhaseAudit;
 use phase_audit::RolloutLabels;
 

@@ -61,6 +61,10 @@ pub struct OracleConfig {
     pub crowded_open_width: f64,
     /// Attempts per stick before the expert gives up on it.
     pub max_attempts: usize,
+    /// Re-infer the phase from the state wherever the state contradicts it (the machine then
+    /// labels states a learned policy reached: DAgger collection turns it on); off for the
+    /// expert's own episodes, which it never changes.
+    pub resync: bool,
     /// Standard deviation of Gaussian noise added to the executed arm action (DART-style data
     /// collection: the recorded label stays the expert's action, the state visits the expert's
     /// corrections). 0 executes the expert's action.
@@ -122,6 +126,7 @@ impl Default for OracleConfig {
             yaw_gain: 2.0,
             tilt_gain: 2.0,
             max_attempts: 3,
+            resync: false,
             carry_speed: 1.0,
             recheck_placed: false,
             open_width: 1.0,

@@ -13,7 +13,7 @@ use wiresort_sim::mjcf::TABLE_TOP_Z;
 use wiresort_sim::rotation::wrap_half_pi;
 
 use crate::config::OracleConfig;
-use crate::grasp_point::{GraspChoice, choose_grasp, point_on};
+use crate::grasp_point::{GraspChoice, axis, choose_grasp, point_on};
 use crate::phase::Phase;
 use crate::view::TaskView;
 
@@ -214,6 +214,64 @@ impl PhaseMachine {
         }
     }
 
+    /// Whether object `s` lies between the fingers, closed on it: the grip site within 1 cm of
+    /// its axis (horizontally, within its length) and 1.5 cm of the grasp height, the opening
+    /// between half the diameter and the diameter plus the grasp margin and 2 mm.
+    pub fn holding(&self, v: &TaskView, s: usize) -> bool {
+        let (c, st, e, g) = (&self.cfg, v.sticks[s], v.eef_pos, v.geometry);
+        let a = axis(v, s);
+        let d = [e[0] - st.pos[0], e[1] - st.pos[1]];
+        let along = (d[0] * a[0] + d[1] * a[1]).abs();
+        let across = (d[0] * a[1] - d[1] * a[0]).abs();
+        let w = v.gripper_width;
+        along <= g.half_length + 0.01
+            && across < 0.01
+            && (e[2] - (st.pos[2] + c.grasp_height)).abs() < 0.015
+            && w > 0.5 * g.diameter
+            && w < g.diameter + c.grasp_width_margin + 0.002
+    }
+
+    /// The phase the state of the active object puts it in, where it contradicts the current
+    /// one: a learned policy, not the expert, has been acting (DAgger labelling,
+    /// `OracleConfig::resync`), so the events the machine waits for may never come (a policy
+    /// descends at a slant, never hovering; it closes and lifts on its own). `None`: the phase
+    /// stands.
+    fn resynced(&self, v: &TaskView) -> Option<Phase> {
+        let (c, s) = (&self.cfg, self.active);
+        let (st, e) = (v.sticks[s], v.eef_pos);
+        let held = self.holding(v, s);
+        let xy = dist_xy(&e, &self.grasp_point(v, s));
+        let yaw = self.grasp_yaw_error(v, s).abs();
+        let above_grasp = e[2] - (st.pos[2] + c.grasp_height);
+        let reaching = matches!(self.phase, Phase::Approach | Phase::Descend | Phase::Grasp);
+        let carrying = matches!(self.phase, Phase::Lift | Phase::Transport | Phase::Place);
+        if reaching && v.placed(s) {
+            // Placed by the policy: let go (if holding it) and move on.
+            return Some(if held { Phase::Release } else { Phase::Retreat });
+        }
+        let aligned = xy < c.align_xy_tol && yaw < c.yaw_tol;
+        let on_table = st.pos[2] < v.geometry.resting_z + 0.01;
+        let near_goal = dist_xy(&st.pos, &v.goals[s]) < 2.0 * c.place_xy_tol
+            && v.geometry.wrap(v.goal_yaws[s] - st.yaw).abs() < 3.0 * c.yaw_tol;
+        match self.phase {
+            Phase::Approach | Phase::Descend if held => Some(Phase::Lift),
+            Phase::Approach | Phase::Descend if aligned && above_grasp <= c.descend_z_tol => {
+                Some(Phase::Grasp)
+            }
+            Phase::Approach if aligned && above_grasp < c.hover_height + c.hover_z_tol => {
+                Some(Phase::Descend)
+            }
+            Phase::Descend | Phase::Grasp if !held && (xy > 0.015 || yaw > 3.0 * c.yaw_tol) => {
+                Some(Phase::Approach)
+            }
+            _ if carrying && !held && on_table => Some(Phase::Approach),
+            Phase::Transport if held && near_goal && e[2] < TABLE_TOP_Z + c.carry_height - 0.02 => {
+                Some(Phase::Place)
+            }
+            _ => None,
+        }
+    }
+
     /// Reads the view of this step, applies at most one transition and returns the label.
     pub fn update(&mut self, v: &TaskView) -> (Phase, usize) {
         if self.home_heading.is_none() {
@@ -241,6 +299,15 @@ impl PhaseMachine {
         }
         if self.grasp.is_none() {
             self.grasp = Some(self.grasp_choice(v, self.active));
+        }
+        if self.cfg.resync
+            && let Some(p) = self.resynced(v)
+        {
+            self.enter(p);
+            if p == Phase::Approach {
+                self.grasp_ref = Some(self.grasp_heading(v, self.active));
+                self.grasp = Some(self.grasp_choice(v, self.active));
+            }
         }
         let c = &self.cfg;
         let s = self.active;

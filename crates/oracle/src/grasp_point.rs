@@ -30,7 +30,7 @@ const SAMPLES: usize = 41;
 
 /// Unit vector along stick `s`'s axis, oriented so that the same stick gives the same vector
 /// whichever of its two headings (modulo π) a view reports.
-fn axis(v: &TaskView, s: usize) -> [f64; 2] {
+pub(crate) fn axis(v: &TaskView, s: usize) -> [f64; 2] {
     let (sin, cos) = v.sticks[s].yaw.sin_cos();
     if cos > 1e-9 || (cos.abs() <= 1e-9 && sin > 0.0) { [cos, sin] } else { [-cos, -sin] }
 }

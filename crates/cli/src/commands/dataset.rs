@@ -38,6 +38,11 @@ pub struct CollectArgs {
     /// policy's action (DAgger's β; 0: the policy alone).
     #[arg(long, default_value_t = 0.0, requires = "dagger")]
     beta: f64,
+    /// With --dagger: the expert takes over for the rest of an episode once the policy's grip
+    /// site has moved less than 1 cm over this many steps (the episode then records the expert's
+    /// recovery from where the policy got stuck); 0: never.
+    #[arg(long, default_value_t = 20, requires = "dagger")]
+    takeover_idle: usize,
     /// Start --out with every demo of this dataset (same task, expert and --order), then add the
     /// new episodes: the aggregate of DAgger rounds. Use another --seed than its episodes had.
     #[arg(long, value_name = "FILE")]
@@ -141,13 +146,20 @@ pub fn run_collect(args: &CollectArgs) -> Result<()> {
             let policy = wiresort_rl::policy::load_any(dir, tch::Device::Cpu, &layout).map_err(|e| {
                 wiresort_oracle::OracleError::Driver(format!("loading {}: {e}", dir.display()))
             })?;
-            Ok(Box::new(wiresort_eval::PolicyDriver::new(policy, args.beta)))
+            let takeover = layout
+                .range("eef_pos")
+                .filter(|_| args.takeover_idle > 0)
+                .map(|eef| wiresort_eval::Takeover { idle_steps: args.takeover_idle, radius: 0.01, eef });
+            Ok(Box::new(wiresort_eval::PolicyDriver::new(policy, args.beta, takeover)))
         };
     let factory = args.dagger.as_deref().map(|dir| move || make_driver(dir));
     let driven = match (&args.dagger, &factory) {
-        (Some(dir), Some(f)) => {
-            Some(Driven { make_driver: f, policy: dir.display().to_string(), beta: args.beta })
-        }
+        (Some(dir), Some(f)) => Some(Driven {
+            make_driver: f,
+            policy: dir.display().to_string(),
+            beta: args.beta,
+            takeover_idle: (args.takeover_idle > 0).then_some(args.takeover_idle),
+        }),
         _ => None,
     };
     if let Some(dir) = &args.dagger {
