@@ -241,7 +241,11 @@ pub fn collect_driven(
         let episodes = match driven {
             Some(d) => {
                 // The expert labels the policy's states: its phase follows the state.
-                let labeller = OracleConfig { resync: true, ..opts.oracle.clone() };
+                let labeller = OracleConfig {
+                    resync: true,
+                    infer_order: opts.order != OrderMode::Fixed,
+                    ..opts.oracle.clone()
+                };
                 run_many_driven(&opts.env, &labeller, &plans, opts.workers, d.make_driver, on_episode)?
             }
             None => run_many(&opts.env, &opts.oracle, &plans, opts.workers, on_episode)?,

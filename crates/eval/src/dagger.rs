@@ -14,13 +14,17 @@ use wiresort_policy::Policy;
 use crate::policy_seed;
 
 /// When the expert takes over: the grip site has moved less than `radius` (m) over the last
-/// `idle_steps` steps.
+/// `idle_steps` steps while the expert asked, at every one of them, for an arm motion of at least
+/// `push` (largest of its six arm values): a policy that holds still while the expert would move.
+/// (Holding still is right while the fingers close or open, and the expert then asks for none.)
 #[derive(Debug, Clone)]
 pub struct Takeover {
-    /// Steps of the window (the expert's own pauses, grasping and releasing, last ≤ 5).
+    /// Steps of the window.
     pub idle_steps: usize,
     /// Largest displacement over the window that counts as stuck (m).
     pub radius: f64,
+    /// Smallest arm motion the expert asks for that the policy counts as ignoring (action units).
+    pub push: f32,
     /// Where the grip-site position (`eef_pos`) lies in the observation.
     pub eef: Range<usize>,
 }
@@ -36,8 +40,9 @@ pub struct PolicyDriver {
     beta: f64,
     takeover: Option<Takeover>,
     mix: Rng,
-    /// Recent grip-site positions, newest last (at most `idle_steps + 1`).
-    recent: VecDeque<[f32; 3]>,
+    /// Recent grip-site positions and the expert's arm motion there, newest last (at most
+    /// `idle_steps + 1`).
+    recent: VecDeque<([f32; 3], f32)>,
     /// Whether the expert acts for the rest of the episode.
     expert_acts: bool,
 }
@@ -56,17 +61,20 @@ impl PolicyDriver {
         }
     }
 
-    /// Whether the grip site in `obs` has stayed within the takeover radius over the window.
-    fn stuck(&mut self, obs: &[f32]) -> bool {
+    /// Whether the grip site in `obs` has stayed within the takeover radius over the window while
+    /// the expert's labels (`label` the newest) asked for motion.
+    fn stuck(&mut self, obs: &[f32], label: &Action) -> bool {
         let Some(t) = &self.takeover else { return false };
         let Some(p) = obs.get(t.eef.clone()) else { return false };
-        self.recent.push_back([p[0], p[1], p[2]]);
+        let push = label.0[..6].iter().fold(0.0f32, |m, v| m.max(v.abs()));
+        self.recent.push_back(([p[0], p[1], p[2]], push));
         if self.recent.len() > t.idle_steps + 1 {
             self.recent.pop_front();
         }
-        let (first, last) = (self.recent[0], p);
+        let (first, last) = (self.recent[0].0, [p[0], p[1], p[2]]);
         let moved = (0..3).map(|i| (last[i] - first[i]) as f64).map(|d| d * d).sum::<f64>().sqrt();
-        t.idle_steps > 0 && self.recent.len() > t.idle_steps && moved < t.radius
+        let asked = self.recent.iter().all(|&(_, push)| push >= t.push);
+        t.idle_steps > 0 && self.recent.len() > t.idle_steps && moved < t.radius && asked
     }
 }
 
@@ -79,7 +87,7 @@ impl Driver for PolicyDriver {
     }
 
     fn action(&mut self, obs: &[f32], label: &Action) -> Result<Action, OracleError> {
-        if !self.expert_acts && self.stuck(obs) {
+        if !self.expert_acts && self.stuck(obs, label) {
             self.expert_acts = true;
         }
         if self.expert_acts {
@@ -112,7 +120,7 @@ mod tests {
 
     fn driver(beta: f64) -> PolicyDriver {
         let norm = Normalizer::fit(NormKind::Zscore, ndarray::Array2::<f32>::zeros((2, 7)).view());
-        let takeover = Takeover { idle_steps: 3, radius: 0.01, eef: 0..3 };
+        let takeover = Takeover { idle_steps: 3, radius: 0.01, push: 0.1, eef: 0..3 };
         PolicyDriver::new(Box::new(Creep(norm)), beta, Some(takeover))
     }
 
@@ -132,6 +140,12 @@ mod tests {
         }
         assert_eq!(d.action(&here, &label).unwrap(), label);
         assert_eq!(d.action(&[0.5, 0.0, 0.9], &label).unwrap(), label, "for the rest of the episode");
+        // Still while the expert itself would hold still (closing the fingers): no takeover.
+        let close = Action([0.0, 0.0, 0.05, 0.0, 0.0, 0.0, 1.0]);
+        d.reset(3);
+        for t in 0..10 {
+            assert_eq!(d.action(&here, &close).unwrap().0[0], 0.1, "closing, step {t}");
+        }
         d.reset(2);
         assert_eq!(d.action(&here, &label).unwrap().0[0], 0.1, "a new episode starts with the policy");
     }

@@ -65,6 +65,10 @@ pub struct OracleConfig {
     /// labels states a learned policy reached: DAgger collection turns it on); off for the
     /// expert's own episodes, which it never changes.
     pub resync: bool,
+    /// With `resync`: the active object is the one the hand heads to (the phase tracker's
+    /// inference), not the planned one: in random or paired order either object is right, so
+    /// the labels follow the policy's choice. DAgger collection turns it on for those orders.
+    pub infer_order: bool,
     /// Standard deviation of Gaussian noise added to the executed arm action (DART-style data
     /// collection: the recorded label stays the expert's action, the state visits the expert's
     /// corrections). 0 executes the expert's action.
@@ -127,6 +131,7 @@ impl Default for OracleConfig {
             tilt_gain: 2.0,
             max_attempts: 3,
             resync: false,
+            infer_order: false,
             carry_speed: 1.0,
             recheck_placed: false,
             open_width: 1.0,

@@ -42,15 +42,12 @@ pub struct Expert {
 
 impl Expert {
     /// An expert that handles the objects (sticks or wires, shaped as `geometry`) in `order` (a
-    /// permutation of 0..N).
+    /// permutation of 0..N; with `cfg.resync` and `cfg.infer_order`, in the order the hand
+    /// heads to them instead).
     pub fn new(cfg: OracleConfig, order: Vec<usize>, geometry: ObjectGeometry) -> Self {
         let n = order.len();
-        Self {
-            fsm: PhaseMachine::new(cfg, StickOrder::Given(order), n),
-            geometry,
-            grasp_xy: None,
-            carry_heading: None,
-        }
+        let order = if cfg.resync && cfg.infer_order { StickOrder::Infer } else { StickOrder::Given(order) };
+        Self { fsm: PhaseMachine::new(cfg, order, n), geometry, grasp_xy: None, carry_heading: None }
     }
 
     /// The expert of the task `env` configures, with that task's default thresholds.

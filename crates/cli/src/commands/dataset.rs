@@ -39,8 +39,9 @@ pub struct CollectArgs {
     #[arg(long, default_value_t = 0.0, requires = "dagger")]
     beta: f64,
     /// With --dagger: the expert takes over for the rest of an episode once the policy's grip
-    /// site has moved less than 1 cm over this many steps (the episode then records the expert's
-    /// recovery from where the policy got stuck); 0: never.
+    /// site has moved less than 1 cm over this many steps while the expert asked for motion (an
+    /// arm action of 0.1 or more) at each of them: the episode then records the expert's
+    /// recovery from where the policy got stuck; 0: never.
     #[arg(long, default_value_t = 20, requires = "dagger")]
     takeover_idle: usize,
     /// Start --out with every demo of this dataset (same task, expert and --order), then add the
@@ -146,10 +147,9 @@ pub fn run_collect(args: &CollectArgs) -> Result<()> {
             let policy = wiresort_rl::policy::load_any(dir, tch::Device::Cpu, &layout).map_err(|e| {
                 wiresort_oracle::OracleError::Driver(format!("loading {}: {e}", dir.display()))
             })?;
-            let takeover = layout
-                .range("eef_pos")
-                .filter(|_| args.takeover_idle > 0)
-                .map(|eef| wiresort_eval::Takeover { idle_steps: args.takeover_idle, radius: 0.01, eef });
+            let takeover = layout.range("eef_pos").filter(|_| args.takeover_idle > 0).map(|eef| {
+                wiresort_eval::Takeover { idle_steps: args.takeover_idle, radius: 0.01, push: 0.1, eef }
+            });
             Ok(Box::new(wiresort_eval::PolicyDriver::new(policy, args.beta, takeover)))
         };
     let factory = args.dagger.as_deref().map(|dir| move || make_driver(dir));
