@@ -131,7 +131,9 @@ impl Default for RlConfig {
 impl RlConfig {
     /// The study's residual TD3 settings (section 5.1): 2×512, 4 critics, min of 2, 3-step,
     /// γ 0.97, τ 0.005, critic lr 1e-4 × 4 updates/step, actor lr 5e-6 once per step, 15k
-    /// critic-only warm-up, batch 512 with 50 % demos, buffer 2e5, α 0.2, ~466k steps.
+    /// critic-only warm-up, batch 512 with 50 % demos, buffer 2e5, α 0.2, ~466k steps; bf16
+    /// matmuls where the CPU has native bf16 ([`Precision::fastest_on_cpu`]: the whole loop 1.47×
+    /// f32 with AMX, `wiresort bench residual`, docs/results.md).
     pub fn study() -> Self {
         Self {
             algo: Algo::ResidualTd3,
@@ -163,16 +165,16 @@ impl RlConfig {
             eval_every: 25_000,
             eval_episodes: 50,
             checkpoint_every: 10_000,
-            precision: Precision::F32,
+            precision: Precision::fastest_on_cpu(),
             threads: 2,
             seed: 0,
         }
     }
 
     /// Settings sized for 2 CPU cores (the default): the study's algorithm with 2×256 networks,
-    /// batch 256, 1 critic update per step at lr 3e-4, actor lr 1e-5, 5k warm-up, bf16 matmuls
-    /// where the CPU has native bf16 ([`Precision::fastest_on_cpu`]; the resolved value is stored in
-    /// the run's `config.json`, so a resumed run keeps it), and 8 environments per loop iteration
+    /// batch 256, 1 critic update per step at lr 3e-4, actor lr 1e-5, 5k warm-up, the study's
+    /// precision (bf16 where the CPU has it natively; the resolved value is stored in the run's
+    /// `config.json`, so a resumed run keeps it), and 8 environments per loop iteration
     /// (one batched base call and actor forward for all of them: 1.37× the env steps per second of
     /// one environment, the same success within sampling error; docs/results.md, issue 23).
     pub fn cpu() -> Self {
@@ -187,7 +189,6 @@ impl RlConfig {
             steps: 100_000,
             eval_every: 10_000,
             eval_episodes: 20,
-            precision: Precision::fastest_on_cpu(),
             ..Self::study()
         }
     }

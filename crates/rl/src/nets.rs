@@ -38,8 +38,12 @@ pub struct Tape {
 
 #[derive(Debug)]
 struct Step {
-    /// The layer's input (E, B, in), or the shared (B, in) for the first.
+    /// The layer's input (E, B, in), or the shared (B, in) for the first, in the compute kind
+    /// (bf16 under [`Precision::Bf16`]: cast once in the forward, read again by the weight
+    /// gradient).
     input: Tensor,
+    /// The layer's weights (E, in, out) in the compute kind, as the forward multiplied them.
+    w: Tensor,
     /// Hidden layers: the pre-LayerNorm z, the output and the row statistics.
     hidden: Option<(Tensor, Tensor, RowStats)>,
 }
@@ -156,34 +160,32 @@ impl EnsembleMlp {
                         (grad, db)
                     }
                 };
+                // dz in the compute kind once, for both products below.
+                let dz = self.compute(&dz);
                 if need == Need::Weights {
                     let x_t = st.input.transpose(-1, -2);
-                    params.push((l.names[0].clone(), self.matmul(&x_t, &dz)));
+                    params.push((l.names[0].clone(), x_t.matmul(&dz).to_kind(Kind::Float)));
                     params.push((l.names[1].clone(), db));
                 }
                 grad = match (i, need) {
                     (0, Need::Weights) => break,
                     (0, Need::Input { start, len }) => {
-                        let w = l.w.narrow(1, start, len).transpose(-1, -2);
-                        return Grads {
-                            params,
-                            input: Some(self.matmul(&dz, &w).sum_dim_intlist(0, false, Kind::Float)),
-                        };
+                        let w = st.w.narrow(1, start, len).transpose(-1, -2);
+                        let dx = dz.matmul(&w).to_kind(Kind::Float);
+                        return Grads { params, input: Some(dx.sum_dim_intlist(0, false, Kind::Float)) };
                     }
-                    _ => self.matmul(&dz, &l.w.transpose(-1, -2)),
+                    _ => dz.matmul(&st.w.transpose(-1, -2)).to_kind(Kind::Float),
                 };
             }
             Grads { params, input: None }
         })
     }
 
-    /// a·b (batched) in the ensemble's precision, as f32.
-    fn matmul(&self, a: &Tensor, b: &Tensor) -> Tensor {
+    /// `t` in the kind the matmuls run in (bf16 under [`Precision::Bf16`], else `t` itself).
+    fn compute(&self, t: &Tensor) -> Tensor {
         match self.precision {
-            Precision::F32 => a.matmul(b),
-            Precision::Bf16 => {
-                a.to_kind(Kind::BFloat16).matmul(&b.to_kind(Kind::BFloat16)).to_kind(Kind::Float)
-            }
+            Precision::F32 => t.shallow_clone(),
+            Precision::Bf16 => t.to_kind(Kind::BFloat16),
         }
     }
 
@@ -200,19 +202,14 @@ impl EnsembleMlp {
         let mut steps = Vec::new();
         let mut h = x.shallow_clone();
         for l in &self.layers {
-            let (w, b) = (pick(&l.w), pick(&l.b));
-            let input = if h.dim() == 2 {
-                h.unsqueeze(0).expand([members, -1, -1], false)
+            // Each operand cast to the compute kind once (a shared input before it is expanded).
+            let (w, b, x) = (self.compute(&pick(&l.w)), self.compute(&pick(&l.b)), self.compute(&h));
+            let input = if x.dim() == 2 {
+                x.unsqueeze(0).expand([members, -1, -1], false)
             } else {
-                h.shallow_clone()
+                x.shallow_clone()
             };
-            let z = match self.precision {
-                Precision::F32 => b.baddbmm(&input, &w, 1.0, 1.0),
-                Precision::Bf16 => {
-                    let bf = Kind::BFloat16;
-                    b.to_kind(bf).baddbmm(&input.to_kind(bf), &w.to_kind(bf), 1.0, 1.0).to_kind(Kind::Float)
-                }
-            };
+            let z = b.baddbmm(&input, &w, 1.0, 1.0).to_kind(Kind::Float);
             let (out, hidden) = match &l.ln {
                 Some((g, beta)) => {
                     let (out, stats) = fused::forward(&z, &pick(g), &pick(beta), keep, path);
@@ -222,7 +219,7 @@ impl EnsembleMlp {
                 None => (z, None),
             };
             if keep {
-                steps.push(Step { input: h, hidden });
+                steps.push(Step { input: x, w, hidden });
             }
             h = out;
         }

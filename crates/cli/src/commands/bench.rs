@@ -269,6 +269,10 @@ pub struct BenchResidualArgs {
     /// Threads (libtorch and env stepping).
     #[arg(long, default_value_t = 2)]
     threads: usize,
+    /// Matmul precisions to time (comma-separated; default: each preset's own, bf16 where the CPU
+    /// has native bf16, else f32).
+    #[arg(long, value_enum, value_delimiter = ',')]
+    precisions: Vec<crate::commands::rl::PrecisionArg>,
 }
 
 /// Times the real residual TD3 loop (env stepping, base inference, residual actor, replay and
@@ -312,53 +316,59 @@ pub fn residual(args: &BenchResidualArgs) -> Result<()> {
         "{:<7} {:>5} {:>10} {:>16} {:>12} {:>14}",
         "preset", "envs", "precision", "env+base+actor", "whole loop", "updates ms/step"
     );
-    for &preset in &args.presets {
-        for &envs in &args.envs {
-            // Two windows of the same length: without updates, then with them (the online replay
-            // trails the env steps by the n-step window of every environment).
-            let base = preset.config();
-            let warm = args.steps.max((envs * (base.n_step + 1)) as u64);
-            let config = RlConfig {
-                envs,
-                threads: args.threads,
-                steps: 2 * warm,
-                learning_starts: warm.saturating_sub((envs * base.n_step) as u64).max(1),
-                warmup_steps: 0,
-                log_every: warm,
-                eval_every: 0,
-                checkpoint_every: u64::MAX / 2,
-                ..base
-            };
-            let out = tmp.join(format!("{preset:?}_{envs}"));
-            let spec = wiresort_rl::RunSpec {
-                dataset: dataset.clone(),
-                base: Some(args.base.clone()),
-                out,
-                config: config.clone(),
-                device: tch::Device::Cpu,
-                resume: false,
-                phase_detector: None,
-            };
-            let mut rates = Vec::new();
-            train::train(&spec, &mut |r| {
-                if let train::Record::Train(t) = r {
-                    rates.push(t.steps_per_s);
-                }
-                std::ops::ControlFlow::Continue(())
-            })?;
-            let (free, full) = (rates.first().copied().unwrap_or(0.0), rates.get(1).copied().unwrap_or(0.0));
-            let updates_ms =
-                if full > 0.0 && free > 0.0 { 1e3 * (1.0 / full - 1.0 / free) } else { f64::NAN };
-            println!(
-                "{:<7} {:>5} {:>10} {:>16.1} {:>12.1} {:>14.2}",
-                format!("{preset:?}").to_lowercase(),
-                envs,
-                format!("{:?}", config.precision).to_lowercase(),
-                free,
-                full,
-                updates_ms
-            );
-        }
+    let points = args.presets.iter().flat_map(|&preset| {
+        let own = vec![preset.config().precision];
+        let precisions: Vec<wiresort_rl::Precision> = if args.precisions.is_empty() {
+            own
+        } else {
+            args.precisions.iter().map(|&p| p.into()).collect()
+        };
+        precisions.into_iter().flat_map(move |p| args.envs.iter().map(move |&e| (preset, p, e)))
+    });
+    for (preset, precision, envs) in points {
+        // Two windows of the same length: without updates, then with them (the online replay
+        // trails the env steps by the n-step window of every environment).
+        let base = RlConfig { precision, ..preset.config() };
+        let warm = args.steps.max((envs * (base.n_step + 1)) as u64);
+        let config = RlConfig {
+            envs,
+            threads: args.threads,
+            steps: 2 * warm,
+            learning_starts: warm.saturating_sub((envs * base.n_step) as u64).max(1),
+            warmup_steps: 0,
+            log_every: warm,
+            eval_every: 0,
+            checkpoint_every: u64::MAX / 2,
+            ..base
+        };
+        let out = tmp.join(format!("{preset:?}_{precision:?}_{envs}"));
+        let spec = wiresort_rl::RunSpec {
+            dataset: dataset.clone(),
+            base: Some(args.base.clone()),
+            out,
+            config: config.clone(),
+            device: tch::Device::Cpu,
+            resume: false,
+            phase_detector: None,
+        };
+        let mut rates = Vec::new();
+        train::train(&spec, &mut |r| {
+            if let train::Record::Train(t) = r {
+                rates.push(t.steps_per_s);
+            }
+            std::ops::ControlFlow::Continue(())
+        })?;
+        let (free, full) = (rates.first().copied().unwrap_or(0.0), rates.get(1).copied().unwrap_or(0.0));
+        let updates_ms = if full > 0.0 && free > 0.0 { 1e3 * (1.0 / full - 1.0 / free) } else { f64::NAN };
+        println!(
+            "{:<7} {:>5} {:>10} {:>16.1} {:>12.1} {:>14.2}",
+            format!("{preset:?}").to_lowercase(),
+            envs,
+            format!("{:?}", config.precision).to_lowercase(),
+            free,
+            full,
+            updates_ms
+        );
     }
     Ok(())
 }

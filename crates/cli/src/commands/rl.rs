@@ -17,7 +17,7 @@ pub enum Preset {
     /// CPU has native bf16 (AMX / AVX-512 BF16), f32 elsewhere.
     Cpu,
     /// The study's settings: 2×512, batch 512, 4 critic updates per step, actor lr 5e-6,
-    /// 15k warm-up, 466k steps.
+    /// 15k warm-up, 466k steps, bf16 where the CPU has native bf16, f32 elsewhere.
     Study,
 }
 
