@@ -26,7 +26,8 @@ pub enum Precision {
     /// f32 throughout.
     #[default]
     F32,
-    /// bf16 matmuls (inputs and weights cast per forward; LayerNorm and losses in f32).
+    /// bf16 matmuls and activations (each operand cast once; LayerNorm statistics, gradients
+    /// of the parameters, losses and optimiser in f32).
     Bf16,
 }
 

@@ -44,7 +44,8 @@ struct Step {
     input: Tensor,
     /// The layer's weights (E, in, out) in the compute kind, as the forward multiplied them.
     w: Tensor,
-    /// Hidden layers: the pre-LayerNorm z, the output and the row statistics.
+    /// Hidden layers: the pre-LayerNorm z and the output (both in the compute kind) and the row
+    /// statistics.
     hidden: Option<(Tensor, Tensor, RowStats)>,
 }
 
@@ -174,7 +175,8 @@ impl EnsembleMlp {
                         let dx = dz.matmul(&w).to_kind(Kind::Float);
                         return Grads { params, input: Some(dx.sum_dim_intlist(0, false, Kind::Float)) };
                     }
-                    _ => dz.matmul(&st.w.transpose(-1, -2)).to_kind(Kind::Float),
+                    // In the compute kind: the fused backward below reads bf16.
+                    _ => dz.matmul(&st.w.transpose(-1, -2)),
                 };
             }
             Grads { params, input: None }
@@ -209,7 +211,10 @@ impl EnsembleMlp {
             } else {
                 x.shallow_clone()
             };
-            let z = b.baddbmm(&input, &w, 1.0, 1.0).to_kind(Kind::Float);
+            // Hidden layers hand z to the fused LayerNorm in the compute kind (it reads bf16 and
+            // writes its output in bf16, the next layer's input); the head's output is f32.
+            let z = b.baddbmm(&input, &w, 1.0, 1.0);
+            let z = if l.ln.is_some() { z } else { z.to_kind(Kind::Float) };
             let (out, hidden) = match &l.ln {
                 Some((g, beta)) => {
                     let (out, stats) = fused::forward(&z, &pick(g), &pick(beta), keep, path);

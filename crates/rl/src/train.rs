@@ -17,6 +17,7 @@ use std::collections::BTreeMap;
 use std::io::Write;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
@@ -24,6 +25,7 @@ use tch::{Device, Tensor};
 use wiresort_env::rng::derive_seed;
 use wiresort_env::{Action, EnvConfig, Rng, Step, WireSortEnv};
 use wiresort_policy::fit::{seeded_init, write_or_check_config};
+use wiresort_policy::parallel::run_parts;
 use wiresort_policy::{Normalizer, PolicyBatch, load_policy_batch};
 
 use crate::agent::{ActorStats, Agent, CriticStats};
@@ -254,8 +256,9 @@ impl Worker {
 }
 
 /// Steps every worker that has an action, the workers split into contiguous chunks over up to
-/// `threads` threads (the caller's included; physics only, no libtorch): the steps, `None` for
-/// the idle workers.
+/// `threads` threads of libtorch's OpenMP team (physics only, no libtorch ops; on the team
+/// because its threads still spin after the last op, and a std thread of ours would fight them
+/// for the core, see [`run_parts`]): the steps, `None` for the idle workers.
 fn step_workers(
     workers: &mut [Worker],
     actions: &[Option<Action>],
@@ -271,16 +274,17 @@ fn step_workers(
         return step(workers, actions);
     }
     let per = workers.len().div_ceil(threads);
-    std::thread::scope(|scope| {
-        let mut chunks = workers.chunks_mut(per).zip(actions.chunks(per));
-        let (first_w, first_a) = chunks.next().expect("at least one worker");
-        let handles: Vec<_> = chunks.map(|(w, a)| scope.spawn(move || step(w, a))).collect();
-        let mut out = step(first_w, first_a);
-        for h in handles {
-            out.extend(h.join().expect("an env-stepping thread panicked"));
-        }
-        out
-    })
+    let parts: Vec<_> = workers
+        .chunks_mut(per)
+        .zip(actions.chunks(per))
+        .map(|(w, a)| Mutex::new((w, a, Vec::new())))
+        .collect();
+    run_parts(parts.len(), &|i| {
+        let mut part = parts[i].lock().unwrap_or_else(|p| p.into_inner());
+        let (ws, acts, out) = &mut *part;
+        *out = step(ws, acts);
+    });
+    parts.into_iter().flat_map(|p| p.into_inner().unwrap_or_else(|p| p.into_inner()).2).collect()
 }
 
 /// What a finished run reports.
