@@ -26,6 +26,19 @@ use crate::optim::{AdamW, AdamWConfig, cosine_lr};
 /// Training-state file name.
 pub const TRAIN_STATE: &str = "train_state.safetensors";
 
+/// Folder (in the run directory) of the periodic snapshots ([`TrainConfig::snapshot_every`]).
+pub const SNAPSHOTS: &str = "snapshots";
+
+/// The snapshot folder of `epoch` in `run_dir`: `snapshots/epoch_NNNN`, a checkpoint that
+/// `wiresort eval` loads like the run's own.
+pub fn snapshot_dir(run_dir: &Path, epoch: usize) -> PathBuf {
+    run_dir.join(SNAPSHOTS).join(format!("epoch_{epoch:04}"))
+}
+
+fn is_zero(v: &usize) -> bool {
+    *v == 0
+}
+
 /// Optimisation settings shared by the BC trainers.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -42,11 +55,24 @@ pub struct TrainConfig {
     pub seed: u64,
     /// libtorch intra-op threads.
     pub threads: usize,
+    /// Also save the model every this many epochs as [`snapshot_dir`] (0: never), for choosing a
+    /// checkpoint by closed-loop success rather than validation loss. Omitted from the JSON when
+    /// 0, so configs of runs without snapshots read and compare as before.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub snapshot_every: usize,
 }
 
 impl Default for TrainConfig {
     fn default() -> Self {
-        Self { epochs: 100, batch_size: 256, lr: 1e-3, weight_decay: 1e-4, seed: 0, threads: 2 }
+        Self {
+            epochs: 100,
+            batch_size: 256,
+            lr: 1e-3,
+            weight_decay: 1e-4,
+            seed: 0,
+            threads: 2,
+            snapshot_every: 0,
+        }
     }
 }
 
@@ -396,6 +422,9 @@ pub fn fit(
             p.best = valid;
             p.best_epoch = epoch;
             obj.save_checkpoint(run_dir, epoch, valid)?;
+        }
+        if cfg.snapshot_every > 0 && epoch.is_multiple_of(cfg.snapshot_every) {
+            obj.save_checkpoint(&snapshot_dir(run_dir, epoch), epoch, valid)?;
         }
         let m = EpochMetrics {
             epoch,

@@ -42,6 +42,34 @@ fn the_mlp_overfits_a_small_batch() {
 }
 
 #[test]
+fn snapshots_are_loadable_checkpoints_of_their_epochs() {
+    let d = dir("snapshots");
+    let data = dataset(&d, 1, 3);
+    let out = d.join("run");
+    let mut cfg = quick(Condition::Obs);
+    cfg.train.epochs = 4;
+    cfg.train.snapshot_every = 2;
+    train(&data, &out, &cfg).unwrap();
+    let config = std::fs::read_to_string(out.join("config.json")).unwrap();
+    assert!(config.contains("\"snapshot_every\": 2"), "{config}");
+    for epoch in [2, 4] {
+        let snap = wiresort_policy::fit::snapshot_dir(&out, epoch);
+        let meta = wiresort_policy::checkpoint::load_meta(&snap).unwrap();
+        assert_eq!(meta.epoch, epoch);
+        MlpPolicy::load(&snap, Device::Cpu).unwrap();
+    }
+    assert!(
+        !wiresort_policy::fit::snapshot_dir(&out, 1).exists()
+            && !wiresort_policy::fit::snapshot_dir(&out, 3).exists()
+    );
+    // Without snapshots the config says nothing of them (older runs compare equal).
+    let plain = d.join("plain");
+    train(&data, &plain, &quick(Condition::Obs)).unwrap();
+    assert!(!std::fs::read_to_string(plain.join("config.json")).unwrap().contains("snapshot"));
+    assert!(!plain.join(wiresort_policy::fit::SNAPSHOTS).exists());
+}
+
+#[test]
 fn training_is_reproducible_and_checkpoints_round_trip() {
     let d = dir("repro");
     let data = dataset(&d, 1, 3);

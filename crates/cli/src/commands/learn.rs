@@ -94,12 +94,17 @@ pub struct CommonTrainArgs {
     /// libtorch threads.
     #[arg(long, default_value_t = 2)]
     pub threads: usize,
+    /// Also save the model every K epochs into RUN_DIR/snapshots/epoch_NNNN (each a checkpoint
+    /// `wiresort eval` takes), to pick a checkpoint by closed-loop success: the validation loss
+    /// that picks model.safetensors does not track success (docs/results.md, issue 22).
+    #[arg(long, value_name = "K", default_value_t = 0)]
+    pub snapshot_every: usize,
     /// Continue the interrupted run in --out (same options; it ends with the same weights as an
     /// uninterrupted run).
     #[arg(long)]
     pub resume: bool,
     /// Start over in a non-empty --out (a finished or interrupted run, or other files): the
-    /// previous run's files (weights, state, config, metrics, evaluations, traces) are removed
+    /// previous run's files (weights, snapshots, state, config, metrics, evaluations, traces) are removed
     /// first, other files are left alone. Without it such a directory is refused.
     #[arg(long, conflicts_with = "resume")]
     pub force: bool,
@@ -139,6 +144,7 @@ impl CommonTrainArgs {
             weight_decay: self.weight_decay,
             seed: self.seed,
             threads: self.threads,
+            snapshot_every: self.snapshot_every,
         }
     }
 
@@ -209,7 +215,7 @@ impl RunDir<'_> {
 
 /// Refuses a run directory the trainer may not write (see [`wiresort_io::check_run_dir`]). With
 /// `force` (and not `resume`), removes the previous run's files first — of a BC or an RL run:
-/// weights, checkpoints, resumable state, config, metrics, evaluations and traces — so nothing of
+/// weights, checkpoints and snapshots, resumable state, config, metrics, evaluations and traces — so nothing of
 /// it passes for the new run's; other files stay. `dataset` is checked first, so a mistyped path
 /// does not cost the old run.
 pub fn prepare_run_dir(dir: &Path, dataset: &Path, resume: bool, force: bool, state: &str) -> Result<()> {
@@ -243,9 +249,11 @@ pub fn prepare_run_dir(dir: &Path, dataset: &Path, resume: bool, force: bool, st
             std::fs::remove_file(&p).with_context(|| format!("removing {}", p.display()))?;
         }
     }
-    let base = dir.join(wiresort_rl::policy::BASE_DIR);
-    if base.is_dir() {
-        std::fs::remove_dir_all(&base).with_context(|| format!("removing {}", base.display()))?;
+    for sub in [wiresort_rl::policy::BASE_DIR, wiresort_policy::fit::SNAPSHOTS] {
+        let p = dir.join(sub);
+        if p.is_dir() {
+            std::fs::remove_dir_all(&p).with_context(|| format!("removing {}", p.display()))?;
+        }
     }
     Ok(())
 }

@@ -94,6 +94,7 @@ pub fn train(args: &TrainPhaseArgs) -> Result<()> {
             weight_decay: args.weight_decay,
             seed: args.seed,
             threads: args.threads,
+            snapshot_every: 0,
         },
         obs_noise: args.obs_noise,
     };
