@@ -253,6 +253,8 @@ fn train_bc_and_dpfm_then_eval_smoke() {
         "16,32",
         "--config",
         "h4_e2_i3",
+        "--snapshot-every",
+        "1",
     ];
     for args in [&bc[..], &dpfm[..]] {
         let o = wiresort(args);
@@ -275,6 +277,22 @@ fn train_bc_and_dpfm_then_eval_smoke() {
         assert_eq!(v["episodes"], 2);
         assert_eq!(v, stdout_json(&wiresort(&eval)), "same seed, same numbers");
     }
+    // The snapshot is a checkpoint eval takes; --force clears it with the rest of the old run.
+    let snap = dpfm_run.join("snapshots").join("epoch_0001");
+    let v = stdout_json(&wiresort(&[
+        "eval",
+        "--checkpoint",
+        snap.to_str().unwrap(),
+        "--episodes",
+        "1",
+        "--json",
+    ]));
+    assert_eq!(v["episodes"], 1);
+    let o = wiresort(&[&dpfm[..dpfm.len() - 2], &["--force"]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!dpfm_run.join("snapshots").exists(), "--force removed the old snapshots");
+    let o = wiresort(&[&dpfm[..], &["--force"]].concat());
+    assert!(o.status.success() && snap.exists(), "{}", String::from_utf8_lossy(&o.stderr));
     // DAgger: the BC policy acts and the expert labels; the new file starts with the old demos,
     // and the old demos' resets are refused.
     let r = run.to_str().unwrap();
