@@ -80,10 +80,6 @@ fn loop_threads(path: Path, t: &Tensor) -> Option<usize> {
 trait Elem: Copy + Send + Sync + 'static {
     /// The tensor kind holding it.
     const KIND: Kind;
-    /// As f32 (exact).
-    fn load(self) -> f32;
-    /// From f32 (bf16: rounded to nearest even, NaN kept, as libtorch's cast).
-    fn store(v: f32) -> Self;
     /// `row` as f32: itself, or widened into `scratch` (at least as long).
     fn widen<'a>(row: &'a [Self], scratch: &'a mut [f32]) -> &'a [f32];
     /// Runs `f` on an f32 view of `dst`: itself, or `scratch` stored into `dst` afterwards.
@@ -92,14 +88,6 @@ trait Elem: Copy + Send + Sync + 'static {
 
 impl Elem for f32 {
     const KIND: Kind = Kind::Float;
-    #[inline(always)]
-    fn load(self) -> f32 {
-        self
-    }
-    #[inline(always)]
-    fn store(v: f32) -> Self {
-        v
-    }
     fn widen<'a>(row: &'a [Self], _: &'a mut [f32]) -> &'a [f32] {
         row
     }
@@ -113,12 +101,13 @@ impl Elem for f32 {
 #[repr(transparent)]
 struct Bf16(u16);
 
-impl Elem for Bf16 {
-    const KIND: Kind = Kind::BFloat16;
+impl Bf16 {
+    /// As f32 (exact).
     #[inline(always)]
     fn load(self) -> f32 {
         f32::from_bits(u32::from(self.0) << 16)
     }
+    /// From f32, rounded to nearest even, NaN kept, as libtorch's cast.
     #[inline(always)]
     fn store(v: f32) -> Self {
         // Branch-free (a select), so the loops that store stay vectorised.
@@ -127,6 +116,10 @@ impl Elem for Bf16 {
         let nan = bits & 0x7FFF_FFFF > 0x7F80_0000;
         Bf16(if nan { 0x7FC0 } else { rounded })
     }
+}
+
+impl Elem for Bf16 {
+    const KIND: Kind = Kind::BFloat16;
     fn widen<'a>(row: &'a [Self], scratch: &'a mut [f32]) -> &'a [f32] {
         let s = &mut scratch[..row.len()];
         simd::widen(row, s);
@@ -225,7 +218,7 @@ fn relu(a: f32) -> f32 {
 /// The per-row kernels, compiled twice on x86-64: for the baseline and with AVX2 + FMA (chosen
 /// at run time), so the loops vectorise 8 wide on the CPUs that have it.
 mod simd {
-    use super::{Bf16, EPS, Elem, centred_squares, relu, sums};
+    use super::{Bf16, EPS, centred_squares, relu, sums};
 
     /// One row's inputs of the backward.
     pub struct RowIn<'a> {
