@@ -5,6 +5,7 @@
 //! - [`MlpPolicy`]: MLP-BC loaded from a checkpoint directory;
 //! - [`train_bc`]: MLP-BC on the shared, resumable epoch loop ([`fit`]);
 //! - [`DpfmPolicy`] / [`train_dpfm`]: flow-matching action chunks with a 1-D U-Net;
+//! - [`Ensemble`]: several checkpoints of one dataset acting as one (the mean action);
 //! - [`Normalizer`]: z-score / min-max statistics stored in the checkpoint;
 //! - [`GripperLevels`]: the gripper commands the demonstrations use, which a policy executes.
 
@@ -18,6 +19,7 @@ pub mod conv;
 pub mod data;
 pub mod dpfm;
 pub mod dpfm_policy;
+pub mod ensemble;
 pub mod error;
 pub mod fit;
 pub mod flow;
@@ -39,6 +41,7 @@ pub use chunks::ChunkConfig;
 pub use condition::{Condition, ContextTraining};
 pub use dpfm::{DpfmConfig, DpfmModel, train_dpfm};
 pub use dpfm_policy::{DpfmPolicy, NoiseMode};
+pub use ensemble::Ensemble;
 pub use error::PolicyError;
 pub use fit::{EpochMetrics, TrainConfig, TrainReport};
 pub use gripper::GripperLevels;

@@ -350,6 +350,11 @@ pub struct EvalArgs {
     /// Parallel workers (0: one per core).
     #[arg(long, default_value_t = 0)]
     workers: usize,
+    /// Also act with these BC checkpoints (repeatable; MLP-BC or DPFM runs of the same dataset,
+    /// e.g. other training seeds) and execute the members' mean action (gripper: their most
+    /// frequent level). At 200 demos single runs differ by ±15 points with the seed.
+    #[arg(long, value_name = "RUN_DIR", requires = "checkpoint", conflicts_with_all = ["exec", "euler_steps", "noise"])]
+    ensemble: Vec<PathBuf>,
     /// DPFM only: execute this many actions per chunk instead of the trained E.
     #[arg(long, requires = "checkpoint")]
     exec: Option<usize>,
@@ -524,6 +529,9 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
             if args.exec.is_some() || args.euler_steps.is_some() || args.noise.is_some() {
                 bail!("--exec/--euler-steps/--noise apply to DPFM checkpoints, not to RL runs");
             }
+            if !args.ensemble.is_empty() {
+                bail!("--ensemble takes BC checkpoints; {} is an RL run", dir.display());
+            }
             let cfg = checkpoint_task(&args.task, dir, meta.task())?;
             (
                 cfg,
@@ -548,7 +556,25 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
                     n.map_or("fresh".into(), |v| format!("{v:?}").to_lowercase())
                 ),
             };
-            (cfg, format!("{} ({}{overrides})", dir.display(), meta.condition.name()))
+            for other in &args.ensemble {
+                if wiresort_rl::is_rl_run(other) {
+                    bail!("--ensemble takes BC checkpoints; {} is an RL run", other.display());
+                }
+                let m = wiresort_policy::checkpoint::load_meta(other)?;
+                checkpoint_task_at(&args.task, other, m.task(), m.object_set())?;
+                if m.task() != meta.task() {
+                    bail!(
+                        "--ensemble: {} was trained on another task than {}",
+                        other.display(),
+                        dir.display()
+                    );
+                }
+            }
+            let members = match args.ensemble.len() {
+                0 => String::new(),
+                n => format!(", ensemble of {}", n + 1),
+            };
+            (cfg, format!("{} ({}{overrides}{members})", dir.display(), meta.condition.name()))
         }
         (None, Some(_)) => (
             args.task.load()?,
@@ -584,17 +610,20 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         match &args.checkpoint {
             Some(dir) => {
                 let layout = wiresort_env::ObsLayout::for_config(&env_cfg);
-                let mut p: Box<dyn wiresort_policy::Policy> =
-                    if args.exec.is_none() && args.euler_steps.is_none() && args.noise.is_none() {
-                        wiresort_rl::policy::load_any(dir, tch::Device::Cpu, &layout)
-                            .map_err(|e| EvalError::Setup(e.to_string()))?
-                    } else {
-                        let mut p = DpfmPolicy::load(dir, tch::Device::Cpu)?;
-                        p.io().check_layout(&layout)?;
-                        p.set_execution(args.exec, args.euler_steps)?;
-                        p.set_noise(args.noise.map_or(NoiseMode::Fresh, NoiseMode::from));
-                        Box::new(p)
-                    };
+                let mut p: Box<dyn wiresort_policy::Policy> = if !args.ensemble.is_empty() {
+                    let dirs: Vec<PathBuf> =
+                        std::iter::once(dir.clone()).chain(args.ensemble.iter().cloned()).collect();
+                    Box::new(wiresort_policy::Ensemble::load(&dirs, tch::Device::Cpu, &layout)?)
+                } else if args.exec.is_none() && args.euler_steps.is_none() && args.noise.is_none() {
+                    wiresort_rl::policy::load_any(dir, tch::Device::Cpu, &layout)
+                        .map_err(|e| EvalError::Setup(e.to_string()))?
+                } else {
+                    let mut p = DpfmPolicy::load(dir, tch::Device::Cpu)?;
+                    p.io().check_layout(&layout)?;
+                    p.set_execution(args.exec, args.euler_steps)?;
+                    p.set_noise(args.noise.map_or(NoiseMode::Fresh, NoiseMode::from));
+                    Box::new(p)
+                };
                 if let Some(source) = &phase {
                     p.set_phase_source(source)?;
                 }
