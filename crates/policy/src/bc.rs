@@ -13,6 +13,7 @@ use wiresort_env::Rng;
 use crate::checkpoint::{self, CheckpointMeta, ModelConfig};
 use crate::condition::{Condition, ContextDropout, ContextTraining};
 use crate::data::{Split, normalized_tensor};
+use crate::ema::Ema;
 use crate::error::PolicyError;
 use crate::fit::{EpochMetrics, Objective, TrainConfig, TrainReport, fit};
 use crate::mlp::{Mlp, MlpConfig};
@@ -37,6 +38,11 @@ pub struct BcConfig {
     /// out of the JSON then, so configs and pipeline hashes from before it are unchanged).
     #[serde(skip_serializing_if = "is_zero")]
     pub obs_noise: f64,
+    /// Decay of an exponential moving average of the weights, which is then what the run
+    /// validates, saves and acts with (as DPFM-BC does; [`crate::ema`]): 0 for none (left out of
+    /// the JSON then, so configs from before it are unchanged).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub ema_decay: f64,
 }
 
 /// The samples of one dataset: inputs (S, D') and targets (S, 7) of training and validation,
@@ -60,7 +66,19 @@ struct BcObjective {
     context: ContextDropout,
     /// Observation-noise std (normalised units).
     obs_noise: f64,
+    /// The weight average that is validated and saved, if any (else the live weights are).
+    ema: Option<Ema<Mlp>>,
     meta: CheckpointMeta,
+}
+
+impl BcObjective {
+    /// The network that is validated and saved: the average with `ema_decay` > 0.
+    fn kept(&self) -> (&Mlp, &nn::VarStore) {
+        match &self.ema {
+            Some(e) => (e.net(), e.vars()),
+            None => (&self.net, &self.vs),
+        }
+    }
 }
 
 fn is_zero(v: &f64) -> bool {
@@ -122,13 +140,20 @@ impl Objective for BcObjective {
         loss.expect("a non-empty batch")
     }
 
+    fn after_update(&mut self) {
+        if let Some(e) = &mut self.ema {
+            e.update();
+        }
+    }
+
     fn valid_loss(&mut self) -> f64 {
         let total: i64 = self.groups.iter().map(|g| g.xv.size()[0]).sum();
+        let net = self.kept().0;
         tch::no_grad(|| {
             self.groups
                 .iter()
                 .map(|g| {
-                    let l = self.net.forward(&g.xv).mse_loss(&g.yv, tch::Reduction::Mean);
+                    let l = net.forward(&g.xv).mse_loss(&g.yv, tch::Reduction::Mean);
                     l.to_kind(Kind::Double).double_value(&[]) * g.xv.size()[0] as f64 / total as f64
                 })
                 .sum()
@@ -136,7 +161,19 @@ impl Objective for BcObjective {
     }
 
     fn save_checkpoint(&self, dir: &Path, epoch: usize, valid_loss: f64) -> Result<(), PolicyError> {
-        checkpoint::save(dir, &self.vs, &CheckpointMeta { epoch, valid_loss, ..self.meta.clone() })
+        checkpoint::save(dir, self.kept().1, &CheckpointMeta { epoch, valid_loss, ..self.meta.clone() })
+    }
+
+    fn extra_state(&self) -> Vec<(String, Tensor)> {
+        self.ema.as_ref().map(Ema::state).unwrap_or_default()
+    }
+
+    fn load_extra_state(
+        &mut self,
+        named: &std::collections::BTreeMap<String, Tensor>,
+        source: &Path,
+    ) -> Result<(), PolicyError> {
+        self.ema.as_mut().map_or(Ok(()), |e| e.load_state(named, source))
     }
 }
 
@@ -197,6 +234,7 @@ pub fn train_bc_on(
     on_epoch: &mut dyn FnMut(&EpochMetrics) -> ControlFlow<()>,
 ) -> Result<TrainReport, PolicyError> {
     cfg.train.validate()?;
+    crate::ema::check_decay(cfg.ema_decay)?;
     if !(cfg.obs_noise.is_finite() && cfg.obs_noise >= 0.0) {
         return Err(PolicyError::Invalid(format!(
             "obs_noise {} must be a non-negative number",
@@ -235,11 +273,14 @@ pub fn train_bc_on(
     // The tanh head outputs (−1, 1): actions are always mapped onto that range (min/max);
     // `norm` selects the input normalisation.
     let action_norm = Normalizer::fit(NormKind::Minmax, yt.view());
-    let (vs, net) = cfg.train.seeded_init(|| {
+    let build = || {
         let vs = nn::VarStore::new(device);
         let net = Mlp::with_objects(&vs.root(), splits[0].0.ncols(), 7, &cfg.mlp, Some(blocks));
         (vs, net)
-    });
+    };
+    // The live network is drawn first, so runs without an average start from the same weights.
+    let ((vs, net), averaged) = cfg.train.seeded_init(|| (build(), (cfg.ema_decay > 0.0).then(build)));
+    let ema = averaged.map(|(evs, enet)| Ema::new(&vs, evs, enet, cfg.ema_decay)).transpose()?;
     let mut meta = CheckpointMeta::new(
         ModelConfig::MlpBc(cfg.mlp.clone()),
         cfg.condition,
@@ -271,7 +312,7 @@ pub fn train_bc_on(
             }
         })
         .collect();
-    let mut obj = BcObjective { groups, vs, net, context, obs_noise: cfg.obs_noise, meta };
+    let mut obj = BcObjective { groups, vs, net, context, obs_noise: cfg.obs_noise, ema, meta };
     let mut config = serde_json::to_value(cfg).map_err(|e| PolicyError::Invalid(e.to_string()))?;
     if datasets.len() > 1 {
         // The further datasets are part of the run: resuming with others is refused by `fit`.

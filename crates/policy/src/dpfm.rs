@@ -17,6 +17,7 @@ use crate::chunks::{ChunkConfig, chunk_targets};
 use crate::condition::{Condition, ContextDropout, ContextTraining};
 use crate::conv::ConvPath;
 use crate::data::{Split, normalized_tensor};
+use crate::ema::Ema;
 use crate::error::PolicyError;
 use crate::fit::{EpochMetrics, Objective, TrainConfig, TrainReport, fit};
 use crate::flow::{Velocity, flow_loss};
@@ -109,12 +110,8 @@ fn chunk_tensor(y: &Array3<f32>, norm: &Normalizer, device: Device) -> Tensor {
 struct DpfmObjective {
     vs: nn::VarStore,
     net: Unet1d,
-    ema_vs: nn::VarStore,
-    ema_net: Unet1d,
-    /// (EMA variable, live variable) pairs, sharing storage with the two var stores.
-    ema_pairs: Vec<(Tensor, Tensor)>,
-    ema_decay: f64,
-    updates: u64,
+    /// The averaged weights (validated, saved).
+    ema: Ema<Unet1d>,
     /// Dropout of the `obs+phase` one-hots.
     context: ContextDropout,
     /// Training inputs (N, D'), chunks (N, H, 7), masks (N, H).
@@ -144,30 +141,20 @@ impl Objective for DpfmObjective {
     }
 
     fn after_update(&mut self) {
-        self.updates += 1;
-        let n = self.updates as f64;
-        let decay = self.ema_decay.min((1.0 + n) / (10.0 + n));
-        tch::no_grad(|| {
-            for (e, live) in &mut self.ema_pairs {
-                let _ = e.lerp_(live, 1.0 - decay);
-            }
-        });
+        self.ema.update();
     }
 
     fn valid_loss(&mut self) -> f64 {
         let (x, y, m, a0, tau) = &self.valid;
-        tch::no_grad(|| flow_loss(&self.ema_net, y, m, x, a0, tau).to_kind(Kind::Double).double_value(&[]))
+        tch::no_grad(|| flow_loss(self.ema.net(), y, m, x, a0, tau).to_kind(Kind::Double).double_value(&[]))
     }
 
     fn save_checkpoint(&self, dir: &Path, epoch: usize, valid_loss: f64) -> Result<(), PolicyError> {
-        checkpoint::save(dir, &self.ema_vs, &CheckpointMeta { epoch, valid_loss, ..self.meta.clone() })
+        checkpoint::save(dir, self.ema.vars(), &CheckpointMeta { epoch, valid_loss, ..self.meta.clone() })
     }
 
     fn extra_state(&self) -> Vec<(String, Tensor)> {
-        let mut v: Vec<(String, Tensor)> =
-            self.ema_vs.variables().into_iter().map(|(k, t)| (format!("ema.{k}"), t)).collect();
-        v.push(("ema.updates".into(), Tensor::from_slice(&[self.updates as i64])));
-        v
+        self.ema.state()
     }
 
     fn load_extra_state(
@@ -175,20 +162,7 @@ impl Objective for DpfmObjective {
         named: &BTreeMap<String, Tensor>,
         source: &Path,
     ) -> Result<(), PolicyError> {
-        let missing = |k: &str| PolicyError::Checkpoint {
-            path: source.to_path_buf(),
-            message: format!("`{k}` is missing"),
-        };
-        tch::no_grad(|| -> Result<(), PolicyError> {
-            for (k, mut e) in self.ema_vs.variables() {
-                let key = format!("ema.{k}");
-                e.copy_(named.get(&key).ok_or_else(|| missing(&key))?);
-            }
-            Ok(())
-        })?;
-        self.updates =
-            named.get("ema.updates").ok_or_else(|| missing("ema.updates"))?.int64_value(&[0]) as u64;
-        Ok(())
+        self.ema.load_state(named, source)
     }
 }
 
@@ -225,11 +199,9 @@ pub fn train_dpfm(
 ) -> Result<TrainReport, PolicyError> {
     cfg.train.validate()?;
     cfg.model.unet.validate().map_err(PolicyError::Invalid)?;
-    if !(0.0..1.0).contains(&cfg.ema_decay) || cfg.valid_samples == 0 {
-        return Err(PolicyError::Invalid(format!(
-            "ema_decay must lie in [0, 1) and valid_samples be at least 1 (got {}, {})",
-            cfg.ema_decay, cfg.valid_samples
-        )));
+    crate::ema::check_decay(cfg.ema_decay)?;
+    if cfg.valid_samples == 0 {
+        return Err(PolicyError::Invalid("valid_samples must be at least 1, got 0".into()));
     }
     let f = DemoFile::open(dataset)?;
     let (train, valid) = Split::train_valid(&f, cfg.condition)?;
@@ -245,11 +217,8 @@ pub fn train_dpfm(
         let net = Unet1d::new(&vs.root(), 7, xt.ncols(), &cfg.model.unet);
         (vs, net)
     };
-    let ((vs, net), (mut ema_vs, ema_net)) = cfg.train.seeded_init(|| (build(), build()));
-    ema_vs.copy(&vs)?;
-    ema_vs.freeze();
-    let live = vs.variables();
-    let ema_pairs = ema_vs.variables().into_iter().map(|(k, e)| (e, live[&k].shallow_clone())).collect();
+    let ((vs, net), (ema_vs, ema_net)) = cfg.train.seeded_init(|| (build(), build()));
+    let ema = Ema::new(&vs, ema_vs, ema_net, cfg.ema_decay)?;
     let meta = CheckpointMeta::new(
         ModelConfig::Dpfm(cfg.model.clone()),
         cfg.condition,
@@ -279,11 +248,7 @@ pub fn train_dpfm(
         valid,
         vs,
         net,
-        ema_pairs,
-        ema_vs,
-        ema_net,
-        ema_decay: cfg.ema_decay,
-        updates: 0,
+        ema,
         context,
         meta,
     };

@@ -19,6 +19,7 @@ pub mod conv;
 pub mod data;
 pub mod dpfm;
 pub mod dpfm_policy;
+mod ema;
 pub mod ensemble;
 pub mod error;
 pub mod fit;

@@ -119,33 +119,47 @@ fn a_non_finite_loss_stops_training_with_a_clear_error() {
 fn an_interrupted_run_resumes_to_the_same_weights() {
     let d = dir("resume");
     let data = dataset(&d, 1, 3);
-    let mut cfg = quick(Condition::Obs);
-    cfg.train.epochs = 4;
-    let whole = d.join("whole");
-    train(&data, &whole, &cfg).unwrap();
-    // Stop after epoch 2 (as a kill after the epoch's state was saved would), then resume.
-    let split = d.join("split");
-    let stop = |m: &wiresort_policy::EpochMetrics| {
-        if m.epoch == 2 { ControlFlow::Break(()) } else { ControlFlow::Continue(()) }
-    };
-    let first = train_bc(&data, &split, &cfg, Device::Cpu, false, &mut { stop }).unwrap();
-    assert_eq!(first.epochs, 2);
-    // Without --resume an existing run is refused; with another config resuming is refused.
-    let e = train(&data, &split, &cfg).unwrap_err().to_string();
-    assert!(e.contains("--resume"), "{e}");
-    let mut other = cfg.clone();
-    other.train.lr = 5e-4;
-    let e =
-        train_bc(&data, &split, &other, Device::Cpu, true, &mut |_| ControlFlow::Continue(())).unwrap_err();
-    assert!(e.to_string().contains("train.lr"), "{e}");
-    let done = train_bc(&data, &split, &cfg, Device::Cpu, true, &mut |_| ControlFlow::Continue(())).unwrap();
-    assert_eq!((done.epochs, done.steps), (4, first.steps * 2));
-    for f in ["model.safetensors", "train_state.safetensors", "metrics.jsonl"] {
-        assert!(
-            std::fs::read(whole.join(f)).unwrap() == std::fs::read(split.join(f)).unwrap(),
-            "{f} differs"
-        );
+    for ema in [0.0, 0.99] {
+        let mut cfg = quick(Condition::Obs);
+        cfg.train.epochs = 4;
+        cfg.ema_decay = ema;
+        let whole = d.join(format!("whole-{ema}"));
+        train(&data, &whole, &cfg).unwrap();
+        // Stop after epoch 2 (as a kill after the epoch's state was saved would), then resume.
+        let split = d.join(format!("split-{ema}"));
+        let stop = |m: &wiresort_policy::EpochMetrics| {
+            if m.epoch == 2 { ControlFlow::Break(()) } else { ControlFlow::Continue(()) }
+        };
+        let first = train_bc(&data, &split, &cfg, Device::Cpu, false, &mut { stop }).unwrap();
+        assert_eq!(first.epochs, 2);
+        // Without --resume an existing run is refused; with another config resuming is refused.
+        let e = train(&data, &split, &cfg).unwrap_err().to_string();
+        assert!(e.contains("--resume"), "{e}");
+        let mut other = cfg.clone();
+        other.train.lr = 5e-4;
+        let e = train_bc(&data, &split, &other, Device::Cpu, true, &mut |_| ControlFlow::Continue(()))
+            .unwrap_err();
+        assert!(e.to_string().contains("train.lr"), "{e}");
+        let done =
+            train_bc(&data, &split, &cfg, Device::Cpu, true, &mut |_| ControlFlow::Continue(())).unwrap();
+        assert_eq!((done.epochs, done.steps), (4, first.steps * 2));
+        for f in ["model.safetensors", "train_state.safetensors", "metrics.jsonl"] {
+            assert!(
+                std::fs::read(whole.join(f)).unwrap() == std::fs::read(split.join(f)).unwrap(),
+                "{f} differs (ema {ema})"
+            );
+        }
+        let config = std::fs::read_to_string(whole.join("config.json")).unwrap();
+        assert_eq!(config.contains("ema_decay"), ema > 0.0, "{config}");
     }
+    // The average is what is kept: other weights than the live ones of the same run.
+    let (live, avg) = (d.join("whole-0"), d.join("whole-0.99"));
+    let weights = |r: &Path| std::fs::read(r.join("model.safetensors")).unwrap();
+    assert!(weights(&live) != weights(&avg));
+    let mut bad = quick(Condition::Obs);
+    bad.ema_decay = 1.0;
+    let e = train(&data, &d.join("bad"), &bad).unwrap_err().to_string();
+    assert!(e.contains("ema_decay"), "{e}");
     std::fs::remove_dir_all(d).ok();
 }
 

@@ -285,6 +285,10 @@ pub struct TrainBcArgs {
     /// normalised observation (units of each value's std; not to the obs+phase one-hots).
     #[arg(long, default_value_t = 0.0)]
     obs_noise: f64,
+    /// Keep an exponential moving average of the weights with this decay (e.g. 0.999, as
+    /// DPFM-BC does) and validate, save and act with it; 0: the live weights.
+    #[arg(long, default_value_t = 0.0)]
+    ema_decay: f64,
 }
 
 /// The object encoder's widths for `train bc`: as given, else the task's default (the task read
@@ -418,6 +422,7 @@ pub fn bc(args: &TrainBcArgs) -> Result<()> {
             object_set: args.object_set,
         },
         obs_noise: args.obs_noise,
+        ema_decay: args.ema_decay,
     };
     let datasets: Vec<&Path> =
         std::iter::once(c.dataset.as_path()).chain(args.also_dataset.iter().map(|p| p.as_path())).collect();
