@@ -234,8 +234,20 @@ fn train_bc_and_dpfm_then_eval_smoke() {
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let d = data.to_str().unwrap();
-    let bc =
-        ["train", "bc", "--dataset", d, "--out", run.to_str().unwrap(), "--epochs", "1", "--threads", "1"];
+    let bc = [
+        "train",
+        "bc",
+        "--dataset",
+        d,
+        "--out",
+        run.to_str().unwrap(),
+        "--epochs",
+        "1",
+        "--threads",
+        "1",
+        "--ema-decay",
+        "0.9",
+    ];
     let dpfm_run = dir.join("dpfm");
     let dp = dpfm_run.to_str().unwrap();
     let dpfm = [
@@ -288,6 +300,19 @@ fn train_bc_and_dpfm_then_eval_smoke() {
         "--json",
     ]));
     assert_eq!(v["episodes"], 1);
+    // An ensemble of the two (one dataset) acts; an ensemble with DPFM execution overrides is
+    // refused.
+    let r = run.to_str().unwrap();
+    let ens = ["eval", "--checkpoint", r, "--ensemble", dp, "--episodes", "1"];
+    let o = wiresort(&ens);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success() && text.contains("ensemble of 2"),
+        "{text}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let o = wiresort(&[&ens[..], &["--exec", "1"]].concat());
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--exec"));
     let o = wiresort(&[&dpfm[..dpfm.len() - 2], &["--force"]].concat());
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(!dpfm_run.join("snapshots").exists(), "--force removed the old snapshots");
@@ -295,7 +320,6 @@ fn train_bc_and_dpfm_then_eval_smoke() {
     assert!(o.status.success() && snap.exists(), "{}", String::from_utf8_lossy(&o.stderr));
     // DAgger: the BC policy acts and the expert labels; the new file starts with the old demos,
     // and the old demos' resets are refused.
-    let r = run.to_str().unwrap();
     let dag = dir.join("dagger.h5");
     let g = dag.to_str().unwrap();
     let dagger = ["collect", "--dagger", r, "--include", d, "--episodes", "1", "--out", g, "--quiet"];
