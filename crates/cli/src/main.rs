@@ -53,6 +53,9 @@ enum Command {
     Report(commands::report::ReportArgs),
     /// Evaluate a trained policy (or the expert) on held-out seeds.
     Eval(commands::learn::EvalArgs),
+    /// Make one checkpoint of several BC checkpoints of one dataset (e.g. training seeds) that
+    /// executes their mean action: at 200 demos it lifts N = 1 MLP-BC from 61 % to 78 %.
+    Ensemble(commands::learn::EnsembleArgs),
     /// Run the scripted 8-phase expert and report its success, lengths, phase durations and
     /// the phase tracker's agreement with its labels.
     #[command(subcommand)]
@@ -257,6 +260,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Sweep(SweepCommand::Summary(a)) => commands::sweep::summary(&a),
         Command::Sweep(SweepCommand::Task(a)) => commands::sweep::task(&a),
         Command::Eval(a) => commands::learn::eval(&a),
+        Command::Ensemble(a) => commands::learn::ensemble(&a),
         Command::Pipeline(a) => commands::pipeline::run(&a),
         Command::Report(a) => commands::report::run(&a),
         Command::Render(a) => commands::render::run(&a),

@@ -300,19 +300,24 @@ fn train_bc_and_dpfm_then_eval_smoke() {
         "--json",
     ]));
     assert_eq!(v["episodes"], 1);
-    // An ensemble of the two (one dataset) acts; an ensemble with DPFM execution overrides is
-    // refused.
+    // An ensemble of the two (one dataset) is a checkpoint that acts; options for one DPFM
+    // network are refused on it, and so is replacing it without --force.
     let r = run.to_str().unwrap();
-    let ens = ["eval", "--checkpoint", r, "--ensemble", dp, "--episodes", "1"];
-    let o = wiresort(&ens);
+    let ens_dir = dir.join("ens");
+    let e = ens_dir.to_str().unwrap();
+    let o = wiresort(&["ensemble", "--out", e, r, dp]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = wiresort(&["eval", "--checkpoint", e, "--episodes", "1"]);
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(
         o.status.success() && text.contains("ensemble of 2"),
         "{text}{}",
         String::from_utf8_lossy(&o.stderr)
     );
-    let o = wiresort(&[&ens[..], &["--exec", "1"]].concat());
-    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--exec"));
+    let o = wiresort(&["eval", "--checkpoint", e, "--episodes", "1", "--exec", "1"]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("is an ensemble"));
+    let o = wiresort(&["ensemble", "--out", e, r, dp]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--force"));
     let o = wiresort(&[&dpfm[..dpfm.len() - 2], &["--force"]].concat());
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(!dpfm_run.join("snapshots").exists(), "--force removed the old snapshots");

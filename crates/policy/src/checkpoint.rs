@@ -65,6 +65,11 @@ pub struct CheckpointMeta {
     /// object counts): path and fingerprint of each.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub also_datasets: Vec<(String, String)>,
+    /// An ensemble checkpoint ([`crate::Ensemble`]): its members' checkpoint directories,
+    /// relative to this one. This file is then the first member's metadata with this list, and
+    /// the directory holds no weights of its own.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub members: Vec<String>,
     /// Epoch the weights are from.
     pub epoch: usize,
     /// Validation loss at that epoch.
@@ -99,6 +104,7 @@ impl CheckpointMeta {
             dataset: f.path().display().to_string(),
             dataset_fingerprint: fingerprint(f.path())?,
             also_datasets: Vec::new(),
+            members: Vec::new(),
             epoch: 0,
             valid_loss: f64::INFINITY,
             wiresort_version: env!("CARGO_PKG_VERSION").to_string(),
@@ -110,6 +116,20 @@ impl CheckpointMeta {
     /// Whether the policy is an object-set MLP (one network for any number of objects).
     pub fn object_set(&self) -> bool {
         matches!(&self.model, ModelConfig::MlpBc(m) if m.object_set)
+    }
+
+    /// Errors if the checkpoint in `dir` is an ensemble (for loaders of one network).
+    pub fn check_single(&self, dir: &Path) -> Result<(), PolicyError> {
+        if self.members.is_empty() {
+            return Ok(());
+        }
+        Err(PolicyError::Checkpoint {
+            path: dir.join(META),
+            message: format!(
+                "is an ensemble of {} checkpoints (load it as a policy; options for one network do not apply)",
+                self.members.len()
+            ),
+        })
     }
 
     /// The task the policy was trained on (older checkpoints: the default task of its layout).

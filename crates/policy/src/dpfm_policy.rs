@@ -101,6 +101,7 @@ impl DpfmPolicy {
     /// Loads `dir` with `k ≥ 1` episodes (see [`PolicyBatch`]).
     pub fn load_batch(dir: &Path, device: Device, k: usize) -> Result<Self, PolicyError> {
         let meta = load_meta(dir)?;
+        meta.check_single(dir)?;
         let ModelConfig::Dpfm(model) = &meta.model else {
             return Err(PolicyError::Checkpoint {
                 path: dir.join(META),

@@ -6,12 +6,17 @@
 //! arm dimensions; the gripper command is the members' most frequent demonstrated level (ties:
 //! the earliest member's), or their mean where the demonstrations have no levels.
 //!
+//! An ensemble is also a checkpoint ([`save`]): `checkpoint.json` is the first member's with the
+//! members' directories listed (`members/m0`, `members/m1`, …, copies of the members' files), so
+//! `eval`, `render`, a residual base and the Python package load it like any policy.
+//!
 //! At 200 demonstrations single MLP-BC runs differ by ±15 points of success with the training
 //! seed alone (docs/results.md, issue 22); averaging members trained on the same data with other
 //! seeds removes the part of each network's error that the others do not share.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
+use crate::checkpoint::{META, WEIGHTS, load_meta};
 use crate::error::PolicyError;
 use crate::normalizer::Normalizer;
 use crate::phase_detector::PhaseSourceSpec;
@@ -111,4 +116,64 @@ impl Policy for Ensemble {
     fn set_phase_source(&mut self, source: &PhaseSourceSpec) -> Result<(), PolicyError> {
         self.members.iter_mut().try_for_each(|m| m.set_phase_source(source))
     }
+}
+
+/// The members' sub-directory of an ensemble checkpoint.
+pub const MEMBERS: &str = "members";
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> PolicyError + '_ {
+    move |e| PolicyError::Io { path: path.to_path_buf(), message: e.to_string() }
+}
+
+/// Writes the ensemble of the checkpoints `members` as one checkpoint into `dir`: checks that
+/// they load together ([`Ensemble::load`], one task), copies each one's weights, metadata and
+/// attached phase detector into `dir/members/mK`, and writes `dir/checkpoint.json` last, so an
+/// interrupted write leaves nothing that loads. An existing checkpoint in `dir` is refused
+/// unless `force` (its members are then replaced).
+pub fn save(dir: &Path, members: &[PathBuf], force: bool) -> Result<(), PolicyError> {
+    let meta_path = dir.join(META);
+    if meta_path.exists() && !force {
+        return Err(PolicyError::Checkpoint {
+            path: meta_path,
+            message: "exists (pass --force to replace it)".into(),
+        });
+    }
+    let metas = members.iter().map(|m| load_meta(m)).collect::<Result<Vec<_>, _>>()?;
+    let Some(first) = metas.first() else {
+        return Err(PolicyError::Invalid("an ensemble needs at least two members, got 0".into()));
+    };
+    for (m, meta) in members.iter().zip(&metas) {
+        meta.check_single(m)?;
+        if meta.task() != first.task() {
+            return Err(PolicyError::Invalid(format!(
+                "ensemble member {} was trained on another task than {}",
+                m.display(),
+                members[0].display()
+            )));
+        }
+    }
+    Ensemble::load(members, tch::Device::Cpu, &first.obs_layout)?;
+    let root = dir.join(MEMBERS);
+    if root.exists() {
+        std::fs::remove_dir_all(&root).map_err(io(&root))?;
+    }
+    let mut names = Vec::with_capacity(members.len());
+    for (k, m) in members.iter().enumerate() {
+        let name = format!("{MEMBERS}/m{k}");
+        let dst = dir.join(&name);
+        std::fs::create_dir_all(&dst).map_err(io(&dst))?;
+        for f in [WEIGHTS, META] {
+            let src = m.join(f);
+            wiresort_io::atomic_write(&dst.join(f), &std::fs::read(&src).map_err(io(&src))?)?;
+        }
+        let detector = m.join(crate::phase_detector::ATTACHED);
+        if detector.is_dir() {
+            crate::phase_detector::attach(&dst, &detector)?;
+        }
+        names.push(name);
+    }
+    let meta = crate::CheckpointMeta { members: names, ..first.clone() };
+    let text = serde_json::to_string_pretty(&meta).map_err(|e| PolicyError::Invalid(e.to_string()))?;
+    wiresort_io::atomic_write(&meta_path, text.as_bytes())?;
+    Ok(())
 }

@@ -217,6 +217,7 @@ impl MlpPolicy {
     /// Loads `dir` (`checkpoint.json` + `model.safetensors`) onto `device`.
     pub fn load(dir: &Path, device: Device) -> Result<Self, PolicyError> {
         let meta = load_meta(dir)?;
+        meta.check_single(dir)?;
         let ModelConfig::MlpBc(mlp) = &meta.model else {
             return Err(PolicyError::Checkpoint {
                 path: dir.join(crate::checkpoint::META),
@@ -272,8 +273,8 @@ impl Policy for MlpPolicy {
     }
 }
 
-/// Loads the policy in `dir` (MLP-BC or DPFM, from its `checkpoint.json`) onto `device`, checking
-/// it was trained on observations of `layout`.
+/// Loads the policy in `dir` (MLP-BC, DPFM or an ensemble of them, from its `checkpoint.json`)
+/// onto `device`, checking it was trained on observations of `layout`.
 pub fn load_policy(
     dir: &Path,
     device: Device,
@@ -281,6 +282,10 @@ pub fn load_policy(
 ) -> Result<Box<dyn Policy>, PolicyError> {
     let meta = load_meta(dir)?;
     InputPipeline::new(meta.clone(), dir).check_layout(layout)?;
+    if !meta.members.is_empty() {
+        let members: Vec<PathBuf> = meta.members.iter().map(|m| dir.join(m)).collect();
+        return Ok(Box::new(crate::Ensemble::load(&members, device, layout)?));
+    }
     Ok(match meta.model {
         ModelConfig::MlpBc(_) => Box::new(MlpPolicy::load(dir, device)?),
         ModelConfig::Dpfm(_) => Box::new(crate::dpfm_policy::DpfmPolicy::load(dir, device)?),

@@ -1,5 +1,6 @@
-//! Ensembles: the executed action is the members' mean (gripper: their most frequent level),
-//! members of another dataset or too few members are refused.
+//! Ensembles: the executed action is the members' mean (gripper: their most frequent level), an
+//! ensemble saved as one checkpoint loads and acts the same, members of another dataset or too
+//! few members are refused.
 
 mod common;
 
@@ -46,6 +47,19 @@ fn an_ensemble_executes_the_mean_of_its_members() {
     let obs = vec![0.3f32; layout.dim()];
     let each: Vec<[f32; 7]> = members.iter_mut().map(|m| m.act(&obs).unwrap()).collect();
     assert!(each[0][..6] != each[1][..6]);
+    // Saved as one checkpoint it loads like any policy and acts the same, also once the member
+    // runs are gone (their files were copied).
+    let saved = d.join("saved");
+    wiresort_policy::ensemble::save(&saved, &runs, false).unwrap();
+    runs.iter().for_each(|r| std::fs::remove_dir_all(r).unwrap());
+    let mut loaded = load_policy(&saved, Device::Cpu, &layout).unwrap();
+    ens.reset(3);
+    loaded.reset(3);
+    assert_eq!(ens.act(&obs).unwrap().map(f32::to_bits), loaded.act(&obs).unwrap().map(f32::to_bits));
+    let e = wiresort_policy::ensemble::save(&saved, &runs, false).unwrap_err().to_string();
+    assert!(e.contains("--force"), "{e}");
+    let e = wiresort_policy::MlpPolicy::load(&saved, Device::Cpu).unwrap_err().to_string();
+    assert!(e.contains("is an ensemble of 3"), "{e}");
     std::fs::remove_dir_all(d).ok();
 }
 

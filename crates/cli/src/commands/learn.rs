@@ -354,11 +354,6 @@ pub struct EvalArgs {
     /// Parallel workers (0: one per core).
     #[arg(long, default_value_t = 0)]
     workers: usize,
-    /// Also act with these BC checkpoints (repeatable; MLP-BC or DPFM runs of the same dataset,
-    /// e.g. other training seeds) and execute the members' mean action (gripper: their most
-    /// frequent level). At 200 demos single runs differ by ±15 points with the seed.
-    #[arg(long, value_name = "RUN_DIR", requires = "checkpoint", conflicts_with_all = ["exec", "euler_steps", "noise"])]
-    ensemble: Vec<PathBuf>,
     /// DPFM only: execute this many actions per chunk instead of the trained E.
     #[arg(long, requires = "checkpoint")]
     exec: Option<usize>,
@@ -385,6 +380,29 @@ pub struct EvalArgs {
     /// Print JSON.
     #[arg(long)]
     json: bool,
+}
+
+/// `wiresort ensemble`.
+#[derive(Args, Debug)]
+pub struct EnsembleArgs {
+    /// Checkpoint directory to write (its `checkpoint.json` lists the members; their files are
+    /// copied into it under members/).
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// Replace an ensemble checkpoint already in --out.
+    #[arg(long)]
+    force: bool,
+    /// The members: BC checkpoints (MLP-BC or DPFM) of one dataset, e.g. runs with other
+    /// training seeds, or snapshots.
+    #[arg(value_name = "RUN_DIR", num_args = 2.., required = true)]
+    members: Vec<PathBuf>,
+}
+
+/// Writes one checkpoint that acts with the mean action of several.
+pub fn ensemble(args: &EnsembleArgs) -> Result<()> {
+    wiresort_policy::ensemble::save(&args.out, &args.members, args.force)?;
+    println!("wrote the ensemble of {} checkpoints to {}", args.members.len(), args.out.display());
+    Ok(())
 }
 
 /// CLI mirror of [`NoiseMode`].
@@ -534,9 +552,6 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
             if args.exec.is_some() || args.euler_steps.is_some() || args.noise.is_some() {
                 bail!("--exec/--euler-steps/--noise apply to DPFM checkpoints, not to RL runs");
             }
-            if !args.ensemble.is_empty() {
-                bail!("--ensemble takes BC checkpoints; {} is an RL run", dir.display());
-            }
             let cfg = checkpoint_task(&args.task, dir, meta.task())?;
             (
                 cfg,
@@ -561,23 +576,9 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
                     n.map_or("fresh".into(), |v| format!("{v:?}").to_lowercase())
                 ),
             };
-            for other in &args.ensemble {
-                if wiresort_rl::is_rl_run(other) {
-                    bail!("--ensemble takes BC checkpoints; {} is an RL run", other.display());
-                }
-                let m = wiresort_policy::checkpoint::load_meta(other)?;
-                checkpoint_task_at(&args.task, other, m.task(), m.object_set())?;
-                if m.task() != meta.task() {
-                    bail!(
-                        "--ensemble: {} was trained on another task than {}",
-                        other.display(),
-                        dir.display()
-                    );
-                }
-            }
-            let members = match args.ensemble.len() {
+            let members = match meta.members.len() {
                 0 => String::new(),
-                n => format!(", ensemble of {}", n + 1),
+                n => format!(", ensemble of {n}"),
             };
             (cfg, format!("{} ({}{overrides}{members})", dir.display(), meta.condition.name()))
         }
@@ -615,20 +616,17 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         match &args.checkpoint {
             Some(dir) => {
                 let layout = wiresort_env::ObsLayout::for_config(&env_cfg);
-                let mut p: Box<dyn wiresort_policy::Policy> = if !args.ensemble.is_empty() {
-                    let dirs: Vec<PathBuf> =
-                        std::iter::once(dir.clone()).chain(args.ensemble.iter().cloned()).collect();
-                    Box::new(wiresort_policy::Ensemble::load(&dirs, tch::Device::Cpu, &layout)?)
-                } else if args.exec.is_none() && args.euler_steps.is_none() && args.noise.is_none() {
-                    wiresort_rl::policy::load_any(dir, tch::Device::Cpu, &layout)
-                        .map_err(|e| EvalError::Setup(e.to_string()))?
-                } else {
-                    let mut p = DpfmPolicy::load(dir, tch::Device::Cpu)?;
-                    p.io().check_layout(&layout)?;
-                    p.set_execution(args.exec, args.euler_steps)?;
-                    p.set_noise(args.noise.map_or(NoiseMode::Fresh, NoiseMode::from));
-                    Box::new(p)
-                };
+                let mut p: Box<dyn wiresort_policy::Policy> =
+                    if args.exec.is_none() && args.euler_steps.is_none() && args.noise.is_none() {
+                        wiresort_rl::policy::load_any(dir, tch::Device::Cpu, &layout)
+                            .map_err(|e| EvalError::Setup(e.to_string()))?
+                    } else {
+                        let mut p = DpfmPolicy::load(dir, tch::Device::Cpu)?;
+                        p.io().check_layout(&layout)?;
+                        p.set_execution(args.exec, args.euler_steps)?;
+                        p.set_noise(args.noise.map_or(NoiseMode::Fresh, NoiseMode::from));
+                        Box::new(p)
+                    };
                 if let Some(source) = &phase {
                     p.set_phase_source(source)?;
                 }
