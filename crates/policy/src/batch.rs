@@ -73,7 +73,8 @@ pub(crate) fn check_len(got: usize, k: usize) -> Result<(), PolicyError> {
 }
 
 /// Loads `k ≥ 1` episodes of the checkpoint in `dir` (checked against `layout`): one network for
-/// all of them where the policy batches (DPFM-BC), K separate policies otherwise.
+/// all of them where the policy batches (DPFM-BC), K separate policies otherwise (MLP-BC,
+/// ensembles).
 pub fn load_policy_batch(
     dir: &Path,
     device: Device,
@@ -86,9 +87,9 @@ pub fn load_policy_batch(
     let meta = load_meta(dir)?;
     InputPipeline::new(meta.clone(), dir).check_layout(layout)?;
     Ok(match meta.model {
-        ModelConfig::Dpfm(_) => Box::new(crate::dpfm_policy::DpfmPolicy::load_batch(dir, device, k)?),
-        ModelConfig::MlpBc(_) => {
-            Box::new(Separate((0..k).map(|_| load_policy(dir, device, layout)).collect::<Result<_, _>>()?))
+        ModelConfig::Dpfm(_) if meta.members.is_empty() => {
+            Box::new(crate::dpfm_policy::DpfmPolicy::load_batch(dir, device, k)?)
         }
+        _ => Box::new(Separate((0..k).map(|_| load_policy(dir, device, layout)).collect::<Result<_, _>>()?)),
     })
 }

@@ -56,6 +56,9 @@ fn an_ensemble_executes_the_mean_of_its_members() {
     ens.reset(3);
     loaded.reset(3);
     assert_eq!(ens.act(&obs).unwrap().map(f32::to_bits), loaded.act(&obs).unwrap().map(f32::to_bits));
+    // A residual base acts through a batch of episodes: K copies of the ensemble.
+    let batch = wiresort_policy::load_policy_batch(&saved, Device::Cpu, &layout, 2).unwrap();
+    assert_eq!(batch.action_norm(), ens.action_norm());
     let e = wiresort_policy::ensemble::save(&saved, &runs, false).unwrap_err().to_string();
     assert!(e.contains("--force"), "{e}");
     let e = wiresort_policy::MlpPolicy::load(&saved, Device::Cpu).unwrap_err().to_string();
