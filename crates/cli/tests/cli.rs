@@ -318,6 +318,23 @@ fn train_bc_and_dpfm_then_eval_smoke() {
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("is an ensemble"));
     let o = wiresort(&["ensemble", "--out", e, r, dp]);
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--force"));
+    // `train bc --members 2` trains two seeds and writes their ensemble; again it needs --resume
+    // (then a no-op for the finished members).
+    let m = dir.join("members");
+    let members = [&bc[..4], &["--out", m.to_str().unwrap(), "--epochs", "1", "--members", "2"]].concat();
+    for extra in [&[][..], &["--resume"]] {
+        let o = wiresort(&[&members[..], extra].concat());
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let o = wiresort(&members);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--force"));
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(m.join("checkpoint.json")).unwrap()).unwrap();
+    assert_eq!(meta["members"], serde_json::json!(["members/m0", "members/m1"]));
+    let w = |k: &str| std::fs::read(m.join("members").join(k).join("model.safetensors")).unwrap();
+    assert!(w("m0") != w("m1"), "the members' seeds differ");
+    let o = wiresort(&["eval", "--checkpoint", m.to_str().unwrap(), "--episodes", "1"]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("ensemble of 2"));
     let o = wiresort(&[&dpfm[..dpfm.len() - 2], &["--force"]].concat());
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(!dpfm_run.join("snapshots").exists(), "--force removed the old snapshots");

@@ -153,14 +153,35 @@ pub fn save(dir: &Path, members: &[PathBuf], force: bool) -> Result<(), PolicyEr
         }
     }
     Ensemble::load(members, tch::Device::Cpu, &first.obs_layout)?;
-    let root = dir.join(MEMBERS);
-    if root.exists() {
-        std::fs::remove_dir_all(&root).map_err(io(&root))?;
+    // A member inside dir/members is kept only at its own place: copying others over it first
+    // would change it.
+    let inside = dir.join(MEMBERS).canonicalize().ok();
+    for (k, m) in members.iter().enumerate() {
+        let own = dir.join(format!("{MEMBERS}/m{k}")).canonicalize().ok();
+        let here = m.canonicalize().ok();
+        if let (Some(i), Some(h)) = (&inside, &here)
+            && h.starts_with(i)
+            && own.as_ref() != Some(h)
+        {
+            return Err(PolicyError::Invalid(format!(
+                "ensemble member {} lies in {} at another place than m{k}: copy it elsewhere first",
+                m.display(),
+                i.display()
+            )));
+        }
     }
     let mut names = Vec::with_capacity(members.len());
     for (k, m) in members.iter().enumerate() {
         let name = format!("{MEMBERS}/m{k}");
         let dst = dir.join(&name);
+        // A member trained in place (`train --members`) stays as it is.
+        if dst.canonicalize().ok().is_some_and(|d| m.canonicalize().ok() == Some(d)) {
+            names.push(name);
+            continue;
+        }
+        if dst.exists() {
+            std::fs::remove_dir_all(&dst).map_err(io(&dst))?;
+        }
         std::fs::create_dir_all(&dst).map_err(io(&dst))?;
         for f in [WEIGHTS, META] {
             let src = m.join(f);
@@ -171,6 +192,14 @@ pub fn save(dir: &Path, members: &[PathBuf], force: bool) -> Result<(), PolicyEr
             crate::phase_detector::attach(&dst, &detector)?;
         }
         names.push(name);
+    }
+    // Members of an ensemble this one replaces, beyond its own count.
+    for k in members.len().. {
+        let stale = dir.join(format!("{MEMBERS}/m{k}"));
+        if !stale.exists() {
+            break;
+        }
+        std::fs::remove_dir_all(&stale).map_err(io(&stale))?;
     }
     let meta = crate::CheckpointMeta { members: names, ..first.clone() };
     let text = serde_json::to_string_pretty(&meta).map_err(|e| PolicyError::Invalid(e.to_string()))?;

@@ -111,6 +111,22 @@ pub struct CommonTrainArgs {
     /// Where to train.
     #[arg(long, value_enum, default_value_t = DeviceArg::Auto)]
     pub device: DeviceArg,
+    /// Train M networks, with the training seeds seed, seed + 1, …, seed + M − 1, into
+    /// RUN_DIR/members/m0 … and make RUN_DIR their ensemble checkpoint (`wiresort ensemble`):
+    /// it executes their mean action. N = 1 MLP-BC at 200 demos: one network 61 %, three 78 %
+    /// (docs/results.md, issue 22). M times the training time.
+    #[arg(long, value_name = "M", default_value_t = 1)]
+    pub members: usize,
+}
+
+/// One training of a `train` command: where it writes, its seed, whether it continues.
+pub struct Member<'a> {
+    /// Its run directory.
+    pub out: &'a Path,
+    /// Its training seed.
+    pub seed: u64,
+    /// Continue the run in `out`.
+    pub resume: bool,
 }
 
 impl CommonTrainArgs {
@@ -148,16 +164,47 @@ impl CommonTrainArgs {
         }
     }
 
-    /// Runs `train` with an epoch progress bar and prints its report.
+    /// Runs `train` with an epoch progress bar and prints its report; with `--members M` once per
+    /// member (each resumable on its own), then writes the ensemble checkpoint.
     pub fn run(
         &self,
-        train: impl FnOnce(
+        train: impl Fn(
+            &Member,
             tch::Device,
             &mut dyn FnMut(&EpochMetrics) -> ControlFlow<()>,
         ) -> Result<TrainReport, wiresort_policy::PolicyError>,
-    ) -> Result<TrainReport> {
-        let run = RunDir { dataset: &self.dataset, out: &self.out, resume: self.resume, force: self.force };
-        run.train(self.device, self.epochs, train)
+    ) -> Result<()> {
+        if self.members <= 1 {
+            if self.members == 0 {
+                bail!("--members 0: an ensemble needs at least one member (1: a single network)");
+            }
+            let run =
+                RunDir { dataset: &self.dataset, out: &self.out, resume: self.resume, force: self.force };
+            let member = Member { out: &self.out, seed: self.seed, resume: self.resume };
+            return run.train(self.device, self.epochs, |d, e| train(&member, d, e)).map(drop);
+        }
+        let members_dir = self.out.join(wiresort_policy::ensemble::MEMBERS);
+        wiresort_io::check_run_dir(&self.out, self.resume, self.force, wiresort_policy::checkpoint::META)?;
+        if self.force {
+            for p in [members_dir.clone(), self.out.join(wiresort_policy::checkpoint::META)] {
+                if p.is_dir() {
+                    std::fs::remove_dir_all(&p).with_context(|| format!("removing {}", p.display()))?;
+                } else if p.is_file() {
+                    std::fs::remove_file(&p).with_context(|| format!("removing {}", p.display()))?;
+                }
+            }
+        }
+        let dirs: Vec<PathBuf> = (0..self.members).map(|k| members_dir.join(format!("m{k}"))).collect();
+        for (k, dir) in dirs.iter().enumerate() {
+            println!("member {} of {} (seed {})", k + 1, self.members, self.seed + k as u64);
+            let resume = self.resume && dir.is_dir();
+            let run = RunDir { dataset: &self.dataset, out: dir, resume, force: false };
+            let member = Member { out: dir, seed: self.seed + k as u64, resume };
+            run.train(self.device, self.epochs, |d, e| train(&member, d, e))?;
+        }
+        wiresort_policy::ensemble::save(&self.out, &dirs, true)?;
+        println!("wrote the ensemble of {} members to {}", self.members, self.out.display());
+        Ok(())
     }
 }
 
@@ -444,7 +491,10 @@ pub fn bc(args: &TrainBcArgs) -> Result<()> {
     };
     let datasets: Vec<&Path> =
         std::iter::once(c.dataset.as_path()).chain(args.also_dataset.iter().map(|p| p.as_path())).collect();
-    c.run(|device, on_epoch| train_bc_on(&datasets, &c.out, &cfg, device, c.resume, on_epoch)).map(drop)
+    c.run(|m, device, on_epoch| {
+        let cfg = BcConfig { train: TrainConfig { seed: m.seed, ..cfg.train.clone() }, ..cfg.clone() };
+        train_bc_on(&datasets, m.out, &cfg, device, m.resume, on_epoch)
+    })
 }
 
 fn parse_width(s: &str) -> Result<Option<usize>, String> {
@@ -475,7 +525,10 @@ pub fn dpfm(args: &TrainDpfmArgs) -> Result<()> {
         train: c.train_config(),
         ..d
     };
-    c.run(|device, on_epoch| train_dpfm(&c.dataset, &c.out, &cfg, device, c.resume, on_epoch)).map(drop)
+    c.run(|m, device, on_epoch| {
+        let cfg = DpfmConfig { train: TrainConfig { seed: m.seed, ..cfg.train.clone() }, ..cfg.clone() };
+        train_dpfm(&c.dataset, m.out, &cfg, device, m.resume, on_epoch)
+    })
 }
 
 /// The task a checkpoint in `dir` (trained for `sticks`) is evaluated on: the default task for
