@@ -72,6 +72,19 @@ pub struct BcStage {
     /// Trainer and its config.
     #[serde(flatten)]
     pub kind: BcKind,
+    /// Networks trained (seeds seed, seed + 1, …) and acting as one ensemble (their mean action;
+    /// `wiresort ensemble`): 1, the default, for a single network (left out of the JSON then, so
+    /// stage hashes from before it are unchanged).
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub members: usize,
+}
+
+fn one() -> usize {
+    1
+}
+
+fn is_one(v: &usize) -> bool {
+    *v == 1
 }
 
 /// Residual TD3.
@@ -131,6 +144,9 @@ impl PipelineConfig {
                 return Err(format!("`residual.base` names `{}`, which is not a `bc` stage", r.base));
             }
             r.config.validate().map_err(|e| e.to_string())?;
+        }
+        if self.bc.iter().any(|b| b.members == 0) {
+            return Err("`members` of a `bc` stage must be ≥ 1".into());
         }
         if self.sticks == 0 || self.collect.demos == 0 || self.eval.episodes == 0 {
             return Err("`sticks`, `collect.demos` and `eval.episodes` must be ≥ 1".into());

@@ -282,30 +282,48 @@ pub fn run(
         bc_hashes.insert(b.name.clone(), h.clone());
         let seed = derive_seed(cfg.seed, "bc", &[]);
         r.stage(&name, &h, &mut |sdir, o| {
-            let resume = fresh_unless_resumable(sdir, wiresort_policy::fit::TRAIN_STATE)?;
-            let mut on_epoch = |m: &EpochMetrics, epochs: usize| {
-                o.bc_epoch(&name, m, epochs);
-                std::ops::ControlFlow::Continue(())
+            // One training into `out` with `seed` (continued where it has a training state).
+            let mut train_one = |out: &Path, seed: u64| -> Result<(), PipelineError> {
+                let resume = fresh_unless_resumable(out, wiresort_policy::fit::TRAIN_STATE)?;
+                let mut on_epoch = |m: &EpochMetrics, epochs: usize| {
+                    o.bc_epoch(&name, m, epochs);
+                    std::ops::ControlFlow::Continue(())
+                };
+                let res = match &b.kind {
+                    BcKind::MlpBc(bc) => {
+                        let bc = wiresort_policy::BcConfig {
+                            train: wiresort_policy::TrainConfig { seed, ..bc.train.clone() },
+                            ..bc.clone()
+                        };
+                        let e = bc.train.epochs;
+                        train_bc(&demos, out, &bc, device, resume, &mut |m| on_epoch(m, e))
+                    }
+                    BcKind::Dpfm(dp) => {
+                        let dp = wiresort_policy::DpfmConfig {
+                            train: wiresort_policy::TrainConfig { seed, ..dp.train.clone() },
+                            ..dp.clone()
+                        };
+                        let e = dp.train.epochs;
+                        train_dpfm(&demos, out, &dp, device, resume, &mut |m| on_epoch(m, e))
+                    }
+                };
+                res.map(|_| ()).map_err(|e| e.to_string()).map_err(stage_err(&name))
             };
-            let res = match &b.kind {
-                BcKind::MlpBc(bc) => {
-                    let bc = wiresort_policy::BcConfig {
-                        train: wiresort_policy::TrainConfig { seed, ..bc.train.clone() },
-                        ..bc.clone()
-                    };
-                    let e = bc.train.epochs;
-                    train_bc(&demos, sdir, &bc, device, resume, &mut |m| on_epoch(m, e))
-                }
-                BcKind::Dpfm(dp) => {
-                    let dp = wiresort_policy::DpfmConfig {
-                        train: wiresort_policy::TrainConfig { seed, ..dp.train.clone() },
-                        ..dp.clone()
-                    };
-                    let e = dp.train.epochs;
-                    train_dpfm(&demos, sdir, &dp, device, resume, &mut |m| on_epoch(m, e))
-                }
-            };
-            res.map(|_| ()).map_err(|e| e.to_string()).map_err(stage_err(&name))
+            if b.members <= 1 {
+                return train_one(sdir, seed);
+            }
+            // An ensemble: the members with the seeds seed, seed + 1, … in members/mK, then the
+            // ensemble checkpoint over them.
+            let dirs: Vec<PathBuf> = (0..b.members)
+                .map(|k| sdir.join(wiresort_policy::ensemble::MEMBERS).join(format!("m{k}")))
+                .collect();
+            for (k, d) in dirs.iter().enumerate() {
+                std::fs::create_dir_all(d).map_err(io(d))?;
+                train_one(d, seed + k as u64)?;
+            }
+            wiresort_policy::ensemble::save(sdir, &dirs, true)
+                .map_err(|e| e.to_string())
+                .map_err(stage_err(&name))
         })?;
     }
     // Residual RL.

@@ -93,16 +93,21 @@ fn stages_run_once_skip_resume_and_refuse_a_changed_config() {
 
 #[test]
 fn the_wire_task_runs_through_every_stage() {
-    // The tiny config on wires (`"task": "cables"`): collect, both BC trainers, the residual
-    // stage on the wire env and the evaluations, and the checkpoints know their task.
+    // The tiny config on wires (`"task": "cables"`): collect, both BC trainers (the MLP as an
+    // ensemble of two, which the residual stage then takes as its base), the residual stage on
+    // the wire env and the evaluations, and the checkpoints know their task.
     let d = std::env::temp_dir().join(format!("wiresort-pipeline-wires-{}", std::process::id()));
     std::fs::remove_dir_all(&d).ok();
     let mut cfg = tiny();
     cfg.task = wiresort_env::TaskKind::Cables;
     cfg.collect.demos = 2;
     cfg.eval.episodes = 1;
+    cfg.bc[0].members = 2;
     let s = run(&cfg, &d, Device::Cpu, &mut Log::default()).unwrap();
     assert_eq!(s.policies.len(), 3);
+    let meta = wiresort_policy::checkpoint::load_meta(&d.join("bc_mlp")).unwrap();
+    assert_eq!(meta.members, ["members/m0", "members/m1"]);
+    wiresort_pipeline::check_dir(&d, false).unwrap();
     for p in &s.policies {
         let task = wiresort_rl::policy::run_task(std::path::Path::new(&p.run_dir)).unwrap();
         assert_eq!(task.task, wiresort_env::TaskKind::Cables, "{}", p.name);

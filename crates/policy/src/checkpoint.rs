@@ -165,6 +165,26 @@ pub fn save_as(
     Ok(())
 }
 
+/// Copies the checkpoint in `src` into `dst` (created if needed): weights, then metadata, and an
+/// attached phase detector; an ensemble with each of its members. Atomic per file.
+pub fn copy_checkpoint(src: &Path, dst: &Path) -> Result<(), PolicyError> {
+    let meta = load_meta(src)?;
+    std::fs::create_dir_all(dst).map_err(io(dst))?;
+    for m in &meta.members {
+        copy_checkpoint(&src.join(m), &dst.join(m))?;
+    }
+    let files: &[&str] = if meta.members.is_empty() { &[WEIGHTS, META] } else { &[META] };
+    for f in files {
+        let s = src.join(f);
+        wiresort_io::atomic_write(&dst.join(f), &std::fs::read(&s).map_err(io(&s))?)?;
+    }
+    let detector = src.join(crate::phase_detector::ATTACHED);
+    if detector.is_dir() {
+        crate::phase_detector::attach(dst, &detector)?;
+    }
+    Ok(())
+}
+
 /// Reads `dir/checkpoint.json`.
 pub fn load_meta(dir: &Path) -> Result<CheckpointMeta, PolicyError> {
     if !dir.join(META).exists() && dir.join(crate::phase_detector::DETECTOR_META).exists() {

@@ -16,7 +16,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::checkpoint::{META, WEIGHTS, load_meta};
+use crate::checkpoint::{META, load_meta};
 use crate::error::PolicyError;
 use crate::normalizer::Normalizer;
 use crate::phase_detector::PhaseSourceSpec;
@@ -182,15 +182,7 @@ pub fn save(dir: &Path, members: &[PathBuf], force: bool) -> Result<(), PolicyEr
         if dst.exists() {
             std::fs::remove_dir_all(&dst).map_err(io(&dst))?;
         }
-        std::fs::create_dir_all(&dst).map_err(io(&dst))?;
-        for f in [WEIGHTS, META] {
-            let src = m.join(f);
-            wiresort_io::atomic_write(&dst.join(f), &std::fs::read(&src).map_err(io(&src))?)?;
-        }
-        let detector = m.join(crate::phase_detector::ATTACHED);
-        if detector.is_dir() {
-            crate::phase_detector::attach(&dst, &detector)?;
-        }
+        crate::checkpoint::copy_checkpoint(m, &dst)?;
         names.push(name);
     }
     // Members of an ensemble this one replaces, beyond its own count.

@@ -134,21 +134,11 @@ pub fn save_policy(
     Ok(wiresort_io::atomic_write(&dir.join(RL_META), text.as_bytes())?)
 }
 
-/// Copies the base checkpoint's files (`checkpoint.json`, `model.safetensors`, an attached phase
-/// detector) into `dir/base`.
+/// Copies the base checkpoint (`checkpoint.json`, `model.safetensors`, an attached phase
+/// detector; an ensemble with its members) into `dir/base`.
 pub fn copy_base(base: &Path, dir: &Path) -> Result<PathBuf, RlError> {
     let dst = dir.join(BASE_DIR);
-    std::fs::create_dir_all(&dst).map_err(io(&dst))?;
-    for f in [wiresort_policy::checkpoint::META, wiresort_policy::checkpoint::WEIGHTS] {
-        let (s, d) = (base.join(f), dst.join(f));
-        let tmp = dst.join(format!(".{f}.tmp"));
-        std::fs::copy(&s, &tmp).map_err(io(&s))?;
-        std::fs::rename(&tmp, &d).map_err(io(&d))?;
-    }
-    let detector = base.join(wiresort_policy::phase_detector::ATTACHED);
-    if detector.is_dir() {
-        wiresort_policy::phase_detector::attach(&dst, &detector)?;
-    }
+    wiresort_policy::checkpoint::copy_checkpoint(base, &dst)?;
     Ok(dst)
 }
 
