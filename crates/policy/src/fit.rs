@@ -1,11 +1,12 @@
 //! The epoch loop every behaviour-cloning trainer shares: shuffled minibatches, AdamW with a
-//! cosine schedule, validation after each epoch, the best-validation checkpoint kept, a NaN stop,
+//! cosine schedule, validation after each epoch, the best-validation (or last) checkpoint kept, a NaN stop,
 //! `metrics.jsonl`, and an exact `--resume`.
 //!
 //! Run directory contract:
 //! - `config.json`: the trainer's resolved config (a resumed run must be given the same one);
 //! - `metrics.jsonl`: one [`EpochMetrics`] object per finished epoch;
-//! - `model.safetensors` + `checkpoint.json`: the best epoch so far (the policy);
+//! - `model.safetensors` + `checkpoint.json`: the best epoch so far, or the last one with
+//!   [`Keep::Last`] (the policy);
 //! - `train_state.safetensors`: weights, optimiser moments, extra trainer state (EMA), epoch,
 //!   step, best loss and the shuffle generator after the last finished epoch, in one file written
 //!   atomically, so a run killed at any point resumes from its last finished epoch and ends with
@@ -60,6 +61,29 @@ pub struct TrainConfig {
     /// 0, so configs of runs without snapshots read and compare as before.
     #[serde(skip_serializing_if = "is_zero")]
     pub snapshot_every: usize,
+    /// Which epoch's weights the run keeps as its checkpoint. Omitted from the JSON for the
+    /// default (best validation), so older configs read and compare as before.
+    #[serde(skip_serializing_if = "Keep::is_best_valid")]
+    pub keep: Keep,
+}
+
+/// The epoch a run keeps as its checkpoint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Keep {
+    /// The epoch of lowest validation loss.
+    #[default]
+    BestValid,
+    /// The last epoch: at 200 demos the validation loss bottoms out early while closed-loop
+    /// success keeps rising (N = 1 MLP-BC, three seeds: 38 % best-validation against 61 %
+    /// closed-loop-selected, the selected epochs late; docs/results.md, issue 22).
+    Last,
+}
+
+impl Keep {
+    fn is_best_valid(&self) -> bool {
+        *self == Keep::BestValid
+    }
 }
 
 impl Default for TrainConfig {
@@ -72,6 +96,7 @@ impl Default for TrainConfig {
             seed: 0,
             threads: 2,
             snapshot_every: 0,
+            keep: Keep::BestValid,
         }
     }
 }
@@ -135,7 +160,8 @@ pub struct EpochMetrics {
     pub valid_loss: f64,
     /// Learning rate at the end of the epoch.
     pub lr: f64,
-    /// Whether this epoch is the best so far (and was saved).
+    /// Whether this epoch's validation loss is the best so far (then it was saved; with
+    /// [`Keep::Last`] every epoch is).
     pub best: bool,
 }
 
@@ -148,6 +174,8 @@ pub struct TrainReport {
     pub best_epoch: usize,
     /// Its validation loss.
     pub best_valid_loss: f64,
+    /// The epoch of the kept checkpoint ([`TrainConfig::keep`]).
+    pub kept_epoch: usize,
     /// Optimisation steps taken (over all sessions of a resumed run).
     pub steps: usize,
     /// Epochs finished (over all sessions).
@@ -421,6 +449,8 @@ pub fn fit(
         if is_best {
             p.best = valid;
             p.best_epoch = epoch;
+        }
+        if is_best || cfg.keep == Keep::Last {
             obj.save_checkpoint(run_dir, epoch, valid)?;
         }
         if cfg.snapshot_every > 0 && epoch.is_multiple_of(cfg.snapshot_every) {
@@ -445,6 +475,10 @@ pub fn fit(
         run_dir: run_dir.to_path_buf(),
         best_epoch: p.best_epoch,
         best_valid_loss: p.best,
+        kept_epoch: match cfg.keep {
+            Keep::BestValid => p.best_epoch,
+            Keep::Last => p.epoch,
+        },
         steps: p.step,
         epochs: p.epoch,
         wall_seconds: start.elapsed().as_secs_f64(),

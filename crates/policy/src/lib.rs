@@ -44,7 +44,7 @@ pub use dpfm::{DpfmConfig, DpfmModel, train_dpfm};
 pub use dpfm_policy::{DpfmPolicy, NoiseMode};
 pub use ensemble::Ensemble;
 pub use error::PolicyError;
-pub use fit::{EpochMetrics, TrainConfig, TrainReport};
+pub use fit::{EpochMetrics, Keep, TrainConfig, TrainReport};
 pub use gripper::GripperLevels;
 pub use mlp::{Mlp, MlpConfig};
 pub use normalizer::{NormKind, Normalizer};

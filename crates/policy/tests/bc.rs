@@ -62,10 +62,21 @@ fn snapshots_are_loadable_checkpoints_of_their_epochs() {
         !wiresort_policy::fit::snapshot_dir(&out, 1).exists()
             && !wiresort_policy::fit::snapshot_dir(&out, 3).exists()
     );
+    // Keeping the last epoch: the run's checkpoint is epoch 4's, the same weights as its snapshot.
+    let last = d.join("last");
+    let mut keep = cfg.clone();
+    keep.train.keep = wiresort_policy::Keep::Last;
+    let report = train(&data, &last, &keep).unwrap();
+    assert_eq!(report.kept_epoch, 4);
+    assert_eq!(wiresort_policy::checkpoint::load_meta(&last).unwrap().epoch, 4);
+    let w = |p: &Path| std::fs::read(p.join("model.safetensors")).unwrap();
+    assert!(w(&last) == w(&wiresort_policy::fit::snapshot_dir(&last, 4)));
+    assert!(std::fs::read_to_string(last.join("config.json")).unwrap().contains("\"keep\": \"last\""));
     // Without snapshots the config says nothing of them (older runs compare equal).
     let plain = d.join("plain");
     train(&data, &plain, &quick(Condition::Obs)).unwrap();
-    assert!(!std::fs::read_to_string(plain.join("config.json")).unwrap().contains("snapshot"));
+    let plain_config = std::fs::read_to_string(plain.join("config.json")).unwrap();
+    assert!(!plain_config.contains("snapshot") && !plain_config.contains("keep"), "{plain_config}");
     assert!(!plain.join(wiresort_policy::fit::SNAPSHOTS).exists());
 }
 

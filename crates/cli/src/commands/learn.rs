@@ -99,6 +99,9 @@ pub struct CommonTrainArgs {
     /// that picks model.safetensors does not track success (docs/results.md, issue 22).
     #[arg(long, value_name = "K", default_value_t = 0)]
     pub snapshot_every: usize,
+    /// Which epoch becomes the run's checkpoint (model.safetensors).
+    #[arg(long, value_enum, default_value_t = KeepArg::BestValid)]
+    pub keep: KeepArg,
     /// Continue the interrupted run in --out (same options; it ends with the same weights as an
     /// uninterrupted run).
     #[arg(long)]
@@ -117,6 +120,16 @@ pub struct CommonTrainArgs {
     /// (docs/results.md, issue 22). M times the training time.
     #[arg(long, value_name = "M", default_value_t = 1)]
     pub members: usize,
+}
+
+/// CLI mirror of [`wiresort_policy::Keep`].
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum KeepArg {
+    /// The epoch of lowest validation loss.
+    BestValid,
+    /// The last epoch (at 200 demos MLP-BC's validation loss bottoms out early while its success
+    /// keeps rising: docs/results.md, issue 22).
+    Last,
 }
 
 /// One training of a `train` command: where it writes, its seed, whether it continues.
@@ -161,6 +174,10 @@ impl CommonTrainArgs {
             seed: self.seed,
             threads: self.threads,
             snapshot_every: self.snapshot_every,
+            keep: match self.keep {
+                KeepArg::BestValid => wiresort_policy::Keep::BestValid,
+                KeepArg::Last => wiresort_policy::Keep::Last,
+            },
         }
     }
 
@@ -248,12 +265,13 @@ impl RunDir<'_> {
         .with_context(|| format!("training on {} into {}", self.dataset.display(), self.out.display()))?;
         bar.finish();
         println!(
-            "trained {} epochs ({} steps, {:.1} s this session on {device:?}); best epoch {} (valid loss {:.5}) saved in {}",
+            "trained {} epochs ({} steps, {:.1} s this session on {device:?}); best epoch {} (valid loss {:.5}); epoch {} saved in {}",
             report.epochs,
             report.steps,
             report.wall_seconds,
             report.best_epoch,
             report.best_valid_loss,
+            report.kept_epoch,
             report.run_dir.display()
         );
         Ok(report)

@@ -95,6 +95,7 @@ pub fn train(args: &TrainPhaseArgs) -> Result<()> {
             seed: args.seed,
             threads: args.threads,
             snapshot_every: 0,
+            keep: wiresort_policy::Keep::BestValid,
         },
         obs_noise: args.obs_noise,
     };
