@@ -1,4 +1,4 @@
-//! Pipeline configs: typed, with the embedded `quick`, `n1`, `n2`.
+//! Pipeline configs: typed, with the embedded `quick`, `n1`, `n1_200`, `n2`, `cables1`, `cables2`.
 
 use serde::{Deserialize, Serialize};
 use wiresort_env::TaskKind;
@@ -9,9 +9,10 @@ use wiresort_rl::RlConfig;
 use crate::PipelineError;
 
 /// The embedded configs by name.
-pub const EMBEDDED: [(&str, &str); 5] = [
+pub const EMBEDDED: [(&str, &str); 6] = [
     ("quick", include_str!("../configs/quick.json")),
     ("n1", include_str!("../configs/n1.json")),
+    ("n1_200", include_str!("../configs/n1_200.json")),
     ("n2", include_str!("../configs/n2.json")),
     ("cables1", include_str!("../configs/cables1.json")),
     ("cables2", include_str!("../configs/cables2.json")),
@@ -165,11 +166,19 @@ mod tests {
             let c = PipelineConfig::load(n).unwrap();
             assert_eq!(c.name, n);
         }
+        // The study's budget trains its MLP as an ensemble of three, keeping their last epochs;
+        // a single network's stage serialises as before the field existed.
+        let c = PipelineConfig::load("n1_200").unwrap();
+        assert_eq!(c.bc[0].members, 3);
+        let BcKind::MlpBc(bc) = &c.bc[0].kind else { panic!("the n1_200 mlp stage is MLP-BC") };
+        assert_eq!(bc.train.keep, wiresort_policy::Keep::Last);
+        let n1 = PipelineConfig::load("n1").unwrap();
+        assert!(!serde_json::to_string(&n1.bc[0]).unwrap().contains("members"));
         let mut v: serde_json::Value = serde_json::from_str(EMBEDDED[0].1).unwrap();
         v["colect"] = serde_json::json!({});
         let e = serde_json::from_value::<PipelineConfig>(v).unwrap_err().to_string();
         assert!(e.contains("colect"), "{e}");
         let e = PipelineConfig::load("nope").unwrap_err().to_string();
-        assert!(e.contains("quick, n1, n2"), "{e}");
+        assert!(e.contains("quick, n1, n1_200, n2"), "{e}");
     }
 }

@@ -12,7 +12,7 @@ use crate::progress::Progress;
 /// Arguments of `pipeline`.
 #[derive(Args, Debug)]
 pub struct PipelineArgs {
-    /// Embedded config (`quick`: a real N = 1 run of about 8 minutes on 2 cores; `n1`, `n2`: the study's tasks, hours)
+    /// Embedded config (`quick`: a real N = 1 run of about 8 minutes on 2 cores; `n1`, `n2`: the study's tasks, hours; `n1_200`: N = 1 from the study's 200 demos, BC only, ~30 min)
     /// or a JSON file with the same fields.
     #[arg(long, default_value = "quick")]
     config: String,
