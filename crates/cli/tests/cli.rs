@@ -335,6 +335,11 @@ fn train_bc_and_dpfm_then_eval_smoke() {
     assert!(w("m0") != w("m1"), "the members' seeds differ");
     let o = wiresort(&["eval", "--checkpoint", m.to_str().unwrap(), "--episodes", "1"]);
     assert!(String::from_utf8_lossy(&o.stdout).contains("ensemble of 2"));
+    // Its report plots every member's learning curve.
+    let o = wiresort(&["report", m.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(m.join("report.md")).unwrap();
+    assert!(md.contains("an ensemble of 2"), "{md}");
     let o = wiresort(&[&dpfm[..dpfm.len() - 2], &["--force"]].concat());
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(!dpfm_run.join("snapshots").exists(), "--force removed the old snapshots");

@@ -93,17 +93,45 @@ impl Doc {
     }
 }
 
-/// BC learning curve of the run in `run` (metrics.jsonl with `epoch` records).
-fn bc_section(doc: &mut Doc, name: &str, run: &Path) -> Result<(), ReportError> {
-    let m = read_jsonl(&run.join("metrics.jsonl"))?;
-    let series = ["train_loss", "valid_loss"]
-        .iter()
-        .map(|k| Series {
-            name: k.replace('_', " "),
-            points: m.iter().map(|r| (num(r, "epoch"), num(r, k))).collect(),
-            dots: false,
-        })
+/// The training runs behind the BC checkpoint in `run`: itself, or an ensemble's members (label
+/// and run dir each; the label is empty for a single run).
+fn bc_runs(run: &Path) -> Result<Vec<(String, PathBuf)>, ReportError> {
+    if run.join("metrics.jsonl").is_file() {
+        return Ok(vec![(String::new(), run.to_path_buf())]);
+    }
+    let meta = run.join("checkpoint.json");
+    let text = std::fs::read_to_string(&meta).map_err(|e| input(&meta)(format!("cannot read: {e}")))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| input(&meta)(format!("invalid: {e}")))?;
+    let members: Vec<(String, PathBuf)> = v["members"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|m| m.as_str())
+        .map(|m| (format!("{} ", m.rsplit('/').next().unwrap_or(m)), run.join(m)))
         .collect();
+    if members.is_empty() {
+        return Err(input(run)("no metrics.jsonl (and not an ensemble of runs)".into()));
+    }
+    Ok(members)
+}
+
+/// BC learning curve of the run in `run` (metrics.jsonl with `epoch` records; an ensemble: each
+/// member's).
+fn bc_section(doc: &mut Doc, name: &str, run: &Path) -> Result<(), ReportError> {
+    let runs = bc_runs(run)?;
+    let mut series = Vec::new();
+    let mut m = Vec::new();
+    for (label, dir) in &runs {
+        m = read_jsonl(&dir.join("metrics.jsonl"))?;
+        for k in ["train_loss", "valid_loss"] {
+            series.push(Series {
+                name: format!("{label}{}", k.replace('_', " ")),
+                points: m.iter().map(|r| (num(r, "epoch"), num(r, k))).collect(),
+                dots: false,
+            });
+        }
+    }
     let file = format!("bc_{name}_loss.png");
     plot::panels_png(
         &doc.path(&file)?,
@@ -111,12 +139,14 @@ fn bc_section(doc: &mut Doc, name: &str, run: &Path) -> Result<(), ReportError> 
         &[Panel { title: format!("{name}: BC loss"), x: "epoch".into(), y: "loss".into(), series }],
     )?;
     let last = m.last().map(|r| (num(r, "epoch"), num(r, "valid_loss"))).unwrap_or((0.0, f64::NAN));
+    let members = if runs.len() > 1 { format!(", an ensemble of {}", runs.len()) } else { String::new() };
     let _ = writeln!(
         doc.md,
-        "### BC `{name}` ({})\n\n{} epochs, final validation loss {:.4}.\n",
+        "### BC `{name}` ({}{members})\n\n{} epochs, final validation loss {:.4}{}.\n",
         run.display(),
         last.0,
-        last.1
+        last.1,
+        if runs.len() > 1 { " (the last member)" } else { "" }
     );
     doc.image(&file, &format!("{name} loss"));
     Ok(())
@@ -371,7 +401,7 @@ pub fn write_report(dir: &Path, force: bool) -> Result<PathBuf, ReportError> {
         let _ = writeln!(doc.md, "## Training\n");
         for n in &names {
             let run = if n == "residual" { dir.join("residual") } else { dir.join(format!("bc_{n}")) };
-            if !run.join("metrics.jsonl").is_file() {
+            if !run.join("metrics.jsonl").is_file() && !run.join("members").is_dir() {
                 continue;
             }
             if n == "residual" { rl_section(&mut doc, n, &run)? } else { bc_section(&mut doc, n, &run)? }
