@@ -289,6 +289,9 @@ fn train_bc_and_dpfm_then_eval_smoke() {
         assert_eq!(v["episodes"], 2);
         assert_eq!(v, stdout_json(&wiresort(&eval)), "same seed, same numbers");
     }
+    // `train bc` keeps its last epoch by default, `train dpfm` its best validation epoch.
+    let config = |d: &std::path::Path| std::fs::read_to_string(d.join("config.json")).unwrap();
+    assert!(config(&run).contains("\"keep\": \"last\"") && !config(&dpfm_run).contains("keep"));
     // The snapshot is a checkpoint eval takes; --force clears it with the rest of the old run.
     let snap = dpfm_run.join("snapshots").join("epoch_0001");
     let v = stdout_json(&wiresort(&[

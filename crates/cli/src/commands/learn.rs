@@ -95,13 +95,15 @@ pub struct CommonTrainArgs {
     #[arg(long, default_value_t = 2)]
     pub threads: usize,
     /// Also save the model every K epochs into RUN_DIR/snapshots/epoch_NNNN (each a checkpoint
-    /// `wiresort eval` takes), to pick a checkpoint by closed-loop success: the validation loss
-    /// that picks model.safetensors does not track success (docs/results.md, issue 22).
+    /// `wiresort eval` takes), to pick a checkpoint by closed-loop success: at 200 demos the
+    /// validation loss does not track it (docs/results.md, issue 22).
     #[arg(long, value_name = "K", default_value_t = 0)]
     pub snapshot_every: usize,
-    /// Which epoch becomes the run's checkpoint (model.safetensors).
-    #[arg(long, value_enum, default_value_t = KeepArg::BestValid)]
-    pub keep: KeepArg,
+    /// Which epoch becomes the run's checkpoint (model.safetensors) [default: last for bc (200
+    /// demos, N = 1, three seeds: 38 % best-valid → 63 % last; at 1,000 demos the best epoch is
+    /// the last), best-valid for dpfm (its validation loss tracks success)].
+    #[arg(long, value_enum)]
+    pub keep: Option<KeepArg>,
     /// Continue the interrupted run in --out (same options; it ends with the same weights as an
     /// uninterrupted run).
     #[arg(long)]
@@ -164,8 +166,8 @@ impl CommonTrainArgs {
         }
     }
 
-    /// The optimisation settings.
-    pub fn train_config(&self) -> TrainConfig {
+    /// The optimisation settings; `keep`: the trainer's default for `--keep`.
+    pub fn train_config(&self, keep: KeepArg) -> TrainConfig {
         TrainConfig {
             epochs: self.epochs,
             batch_size: self.batch_size,
@@ -174,7 +176,7 @@ impl CommonTrainArgs {
             seed: self.seed,
             threads: self.threads,
             snapshot_every: self.snapshot_every,
-            keep: match self.keep {
+            keep: match self.keep.unwrap_or(keep) {
                 KeepArg::BestValid => wiresort_policy::Keep::BestValid,
                 KeepArg::Last => wiresort_policy::Keep::Last,
             },
@@ -495,7 +497,7 @@ pub fn bc(args: &TrainBcArgs) -> Result<()> {
         condition: c.condition(),
         norm: c.norm(),
         context: c.context(BcConfig::default().context),
-        train: c.train_config(),
+        train: c.train_config(KeepArg::Last),
         mlp: MlpConfig {
             hidden: args.hidden.clone(),
             object_encoder: match object_encoder(args.object_encoder.as_deref(), &c.dataset)? {
@@ -540,7 +542,7 @@ pub fn dpfm(args: &TrainDpfmArgs) -> Result<()> {
         stop_at_boundary: args.stop_at_boundary,
         context: c.context(d.context.clone()),
         ema_decay: args.ema_decay,
-        train: c.train_config(),
+        train: c.train_config(KeepArg::BestValid),
         ..d
     };
     c.run(|m, device, on_epoch| {
