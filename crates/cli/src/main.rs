@@ -54,7 +54,8 @@ enum Command {
     /// Evaluate a trained policy (or the expert) on held-out seeds.
     Eval(commands::learn::EvalArgs),
     /// Make one checkpoint of several BC checkpoints of one dataset (e.g. training seeds) that
-    /// executes their mean action: at 200 demos it lifts N = 1 MLP-BC from 61 % to 78 %.
+    /// executes their mean action: at 200 demos three N = 1 MLP-BC networks reach 77.5–83 %
+    /// where each alone reaches 57–69 %.
     Ensemble(commands::learn::EnsembleArgs),
     /// Run the scripted 8-phase expert and report its success, lengths, phase durations and
     /// the phase tracker's agreement with its labels.

@@ -75,8 +75,8 @@ pub enum Keep {
     #[default]
     BestValid,
     /// The last epoch: at 200 demos the validation loss bottoms out early while closed-loop
-    /// success keeps rising (N = 1 MLP-BC, three seeds: 38 % best-validation against 61 %
-    /// closed-loop-selected, the selected epochs late; docs/results.md, issue 22).
+    /// success keeps rising (N = 1 MLP-BC, three seeds: 38 % best-validation, 64 % last, 61 %
+    /// closed-loop-selected; docs/results.md, issue 22).
     Last,
 }
 

@@ -100,7 +100,7 @@ pub struct CommonTrainArgs {
     #[arg(long, value_name = "K", default_value_t = 0)]
     pub snapshot_every: usize,
     /// Which epoch becomes the run's checkpoint (model.safetensors) [default: last for bc (200
-    /// demos, N = 1, three seeds: 38 % best-valid → 63 % last; at 1,000 demos the best epoch is
+    /// demos, N = 1, three seeds: 38 % best-valid → 64 % last; at 1,000 demos the best epoch is
     /// the last), best-valid for dpfm (its validation loss tracks success)].
     #[arg(long, value_enum)]
     pub keep: Option<KeepArg>,
@@ -118,8 +118,8 @@ pub struct CommonTrainArgs {
     pub device: DeviceArg,
     /// Train M networks, with the training seeds seed, seed + 1, …, seed + M − 1, into
     /// RUN_DIR/members/m0 … and make RUN_DIR their ensemble checkpoint (`wiresort ensemble`):
-    /// it executes their mean action. N = 1 MLP-BC at 200 demos: one network 61 %, three 78 %
-    /// (docs/results.md, issue 22). M times the training time.
+    /// it executes their mean action. N = 1 MLP-BC at 200 demos: one network 57–69 %, three
+    /// 77.5–83 % (docs/results.md, issue 22). M times the training time.
     #[arg(long, value_name = "M", default_value_t = 1)]
     pub members: usize,
 }
