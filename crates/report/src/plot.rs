@@ -54,9 +54,13 @@ pub struct Series {
     pub name: String,
     /// Points (x, y).
     pub points: Vec<(f64, f64)>,
-    /// Draw dots instead of a line.
+    /// Draw dots instead of a line. A line of at most [`MARKED`] points also marks each point (so
+    /// a one-point series, e.g. one data budget of a scaling study, is visible).
     pub dots: bool,
 }
+
+/// The most points a line series has for its points to be marked.
+pub const MARKED: usize = 20;
 
 /// One chart panel: title, axis names, series.
 #[derive(Debug, Clone)]
@@ -104,6 +108,11 @@ fn draw_panel(area: &Area<'_>, p: &Panel) -> Result<(), String> {
                 .draw_series(s.points.iter().map(|&q| Circle::new(q, 4, c.filled())))
                 .map_err(|e| e.to_string())?
         } else {
+            if s.points.len() <= MARKED {
+                chart
+                    .draw_series(s.points.iter().map(|&q| Circle::new(q, 3, c.filled())))
+                    .map_err(|e| e.to_string())?;
+            }
             chart
                 .draw_series(LineSeries::new(s.points.iter().copied(), c.stroke_width(2)))
                 .map_err(|e| e.to_string())?
