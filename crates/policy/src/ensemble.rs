@@ -129,7 +129,7 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> PolicyError + '_ {
 /// they load together ([`Ensemble::load`], one task), copies each one's weights, metadata and
 /// attached phase detector into `dir/members/mK`, and writes `dir/checkpoint.json` last, so an
 /// interrupted write leaves nothing that loads. An existing checkpoint in `dir` is refused
-/// unless `force` (its members are then replaced).
+/// unless `force` (its `checkpoint.json` is then removed first and its members replaced).
 pub fn save(dir: &Path, members: &[PathBuf], force: bool) -> Result<(), PolicyError> {
     let meta_path = dir.join(META);
     if meta_path.exists() && !force {
@@ -169,6 +169,10 @@ pub fn save(dir: &Path, members: &[PathBuf], force: bool) -> Result<(), PolicyEr
                 i.display()
             )));
         }
+    }
+    // The checkpoint being replaced stops being one before its members change.
+    if meta_path.exists() {
+        std::fs::remove_file(&meta_path).map_err(io(&meta_path))?;
     }
     let mut names = Vec::with_capacity(members.len());
     for (k, m) in members.iter().enumerate() {

@@ -63,6 +63,15 @@ fn an_ensemble_executes_the_mean_of_its_members() {
     assert!(e.contains("--force"), "{e}");
     let e = wiresort_policy::MlpPolicy::load(&saved, Device::Cpu).unwrap_err().to_string();
     assert!(e.contains("is an ensemble of 3"), "{e}");
+    // Replaced (--force) by an ensemble of two: the third member goes with the old checkpoint.
+    let two: Vec<PathBuf> = (0..2).map(|k| d.join(format!("x{k}"))).collect();
+    for (k, x) in two.iter().enumerate() {
+        wiresort_policy::checkpoint::copy_checkpoint(&saved.join(format!("members/m{k}")), x).unwrap();
+    }
+    wiresort_policy::ensemble::save(&saved, &two, true).unwrap();
+    assert_eq!(wiresort_policy::checkpoint::load_meta(&saved).unwrap().members.len(), 2);
+    assert!(!saved.join("members/m2").exists());
+    load_policy(&saved, Device::Cpu, &layout).unwrap();
     std::fs::remove_dir_all(d).ok();
 }
 
