@@ -203,15 +203,17 @@ impl CommonTrainArgs {
             return run.train(self.device, self.epochs, |d, e| train(&member, d, e)).map(drop);
         }
         let members_dir = self.out.join(wiresort_policy::ensemble::MEMBERS);
-        wiresort_io::check_run_dir(&self.out, self.resume, self.force, wiresort_policy::checkpoint::META)?;
-        if self.force {
-            for p in [members_dir.clone(), self.out.join(wiresort_policy::checkpoint::META)] {
-                if p.is_dir() {
-                    std::fs::remove_dir_all(&p).with_context(|| format!("removing {}", p.display()))?;
-                } else if p.is_file() {
-                    std::fs::remove_file(&p).with_context(|| format!("removing {}", p.display()))?;
-                }
-            }
+        // --force clears a previous run of either kind (single-run files and members).
+        prepare_run_dir(
+            &self.out,
+            &self.dataset,
+            self.resume,
+            self.force,
+            wiresort_policy::checkpoint::META,
+        )?;
+        if self.force && !self.resume && members_dir.is_dir() {
+            std::fs::remove_dir_all(&members_dir)
+                .with_context(|| format!("removing {}", members_dir.display()))?;
         }
         let dirs: Vec<PathBuf> = (0..self.members).map(|k| members_dir.join(format!("m{k}"))).collect();
         for (k, dir) in dirs.iter().enumerate() {
