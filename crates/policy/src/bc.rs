@@ -11,6 +11,7 @@ use wiresort_dataset::DemoFile;
 use wiresort_env::Rng;
 
 use crate::checkpoint::{self, CheckpointMeta, ModelConfig};
+use crate::chunks::{chunk_split, chunk_tensor, mask_tensor};
 use crate::condition::{Condition, ContextDropout, ContextTraining};
 use crate::data::{Split, normalized_tensor};
 use crate::ema::Ema;
@@ -45,14 +46,17 @@ pub struct BcConfig {
     pub ema_decay: f64,
 }
 
-/// The samples of one dataset: inputs (S, D') and targets (S, 7) of training and validation,
-/// normalised, on the device. An object-set policy trains on datasets of several object counts,
-/// one group each (D' differs between groups).
+/// The samples of one dataset: inputs (S, D') and targets (S, H·7) of training and validation,
+/// normalised, on the device (H = 1 without an action chunk). An object-set policy trains on
+/// datasets of several object counts, one group each (D' differs between groups).
 struct Group {
     x: Tensor,
     y: Tensor,
     xv: Tensor,
     yv: Tensor,
+    /// With an action chunk: which target values count, (S, H·7) for training and validation
+    /// (0 past a demo's end, where the last action is repeated).
+    masks: Option<(Tensor, Tensor)>,
     /// Observation-noise augmentation: the observation columns.
     obs_cols: usize,
 }
@@ -78,6 +82,15 @@ impl BcObjective {
             Some(e) => (e.net(), e.vars()),
             None => (&self.net, &self.vs),
         }
+    }
+}
+
+/// The mean squared error of `pred` against `y` (B, H·7) over the entries `mask` (B, H·7) keeps
+/// (all without a mask).
+fn masked_mse(pred: &Tensor, y: &Tensor, mask: Option<&Tensor>) -> Tensor {
+    match mask {
+        None => pred.mse_loss(y, tch::Reduction::Mean),
+        Some(m) => ((pred - y).square() * m).sum(pred.kind()) / m.sum(pred.kind()).clamp_min(1.0),
     }
 }
 
@@ -116,7 +129,8 @@ impl Objective for BcObjective {
         if let [g] = &self.groups[..] {
             let x = self.context.apply(&g.x.index_select(0, idx), noise);
             let x = add_obs_noise(&x, (self.obs_noise, g.obs_cols), noise);
-            return self.net.forward(&x).mse_loss(&g.y.index_select(0, idx), tch::Reduction::Mean);
+            let m = g.masks.as_ref().map(|(m, _)| m.index_select(0, idx));
+            return masked_mse(&self.net.forward(&x), &g.y.index_select(0, idx), m.as_ref());
         }
         let total = idx.size()[0] as f64;
         let mut loss: Option<Tensor> = None;
@@ -130,7 +144,8 @@ impl Objective for BcObjective {
                 continue;
             }
             let x = add_obs_noise(&g.x.index_select(0, &mine), (self.obs_noise, g.obs_cols), noise);
-            let part = self.net.forward(&x).mse_loss(&g.y.index_select(0, &mine), tch::Reduction::Mean)
+            let m = g.masks.as_ref().map(|(m, _)| m.index_select(0, &mine));
+            let part = masked_mse(&self.net.forward(&x), &g.y.index_select(0, &mine), m.as_ref())
                 * (k as f64 / total);
             loss = Some(match loss {
                 Some(l) => l + part,
@@ -153,7 +168,7 @@ impl Objective for BcObjective {
             self.groups
                 .iter()
                 .map(|g| {
-                    let l = net.forward(&g.xv).mse_loss(&g.yv, tch::Reduction::Mean);
+                    let l = masked_mse(&net.forward(&g.xv), &g.yv, g.masks.as_ref().map(|(_, m)| m));
                     l.to_kind(Kind::Double).double_value(&[]) * g.xv.size()[0] as f64 / total as f64
                 })
                 .sum()
@@ -249,7 +264,13 @@ pub fn train_bc_on(
     let files = datasets.iter().map(|d| DemoFile::open(d)).collect::<Result<Vec<_>, _>>()?;
     check_datasets(&files, cfg)?;
     let f = &files[0];
+    if let Some(c) = cfg.mlp.chunk
+        && (c.horizon == 0 || c.exec == 0 || c.exec > c.horizon)
+    {
+        return Err(PolicyError::Invalid(format!("action chunk {} needs 1 ≤ E ≤ H", c.name())));
+    }
     let mut splits = Vec::with_capacity(files.len());
+    let mut demos = Vec::with_capacity(files.len());
     for file in &files {
         let (train, valid) = Split::train_valid(file, cfg.condition)?;
         splits.push((
@@ -258,6 +279,7 @@ pub fn train_bc_on(
             valid.flat_inputs()?,
             valid.flat_actions()?,
         ));
+        demos.push((train, valid));
     }
     let blocks = f.meta().obs_layout.object_blocks();
     let (input_norm, context) = if cfg.mlp.object_set {
@@ -275,7 +297,8 @@ pub fn train_bc_on(
     let action_norm = Normalizer::fit(NormKind::Minmax, yt.view());
     let build = || {
         let vs = nn::VarStore::new(device);
-        let net = Mlp::with_objects(&vs.root(), splits[0].0.ncols(), 7, &cfg.mlp, Some(blocks));
+        let net =
+            Mlp::with_objects(&vs.root(), splits[0].0.ncols(), 7 * cfg.mlp.horizon(), &cfg.mlp, Some(blocks));
         (vs, net)
     };
     // The live network is drawn first, so runs without an average start from the same weights.
@@ -293,25 +316,38 @@ pub fn train_bc_on(
         let path = other.path();
         meta.also_datasets.push((path.display().to_string(), crate::checkpoint::fingerprint(path)?));
     }
-    let groups = files
-        .iter()
-        .zip(&splits)
-        .map(|(file, (xt, yt, xv, yv))| {
-            let n = file.meta().obs_layout.sticks();
-            let norm = if cfg.mlp.object_set {
-                meta.input_norm.for_objects(blocks.start, n)
-            } else {
-                meta.input_norm.clone()
-            };
-            Group {
-                x: normalized_tensor(xt, &norm, device),
-                y: normalized_tensor(yt, &meta.action_norm, device),
-                xv: normalized_tensor(xv, &norm, device),
-                yv: normalized_tensor(yv, &meta.action_norm, device),
-                obs_cols: file.meta().obs_layout.dim(),
-            }
-        })
-        .collect();
+    let horizon = cfg.mlp.horizon();
+    // Targets (S, H·7) and masks (S, H·7) of one split: the actions themselves without a chunk.
+    let targets = |split: &Split,
+                   flat: &ndarray::Array2<f32>|
+     -> Result<(Tensor, Option<Tensor>), PolicyError> {
+        if cfg.mlp.chunk.is_none() {
+            return Ok((normalized_tensor(flat, &meta.action_norm, device), None));
+        }
+        let (_, y, m) = chunk_split(split, horizon, false)?;
+        let s = y.dim().0 as i64;
+        let y = chunk_tensor(&y, &meta.action_norm, device).view([s, -1]);
+        let m = mask_tensor(&m, device).unsqueeze(2).expand([s, horizon as i64, 7], false).reshape([s, -1]);
+        Ok((y, Some(m)))
+    };
+    let mut groups = Vec::with_capacity(files.len());
+    for ((file, (xt, yt, xv, yv)), (train, valid)) in files.iter().zip(&splits).zip(&demos) {
+        let n = file.meta().obs_layout.sticks();
+        let norm = if cfg.mlp.object_set {
+            meta.input_norm.for_objects(blocks.start, n)
+        } else {
+            meta.input_norm.clone()
+        };
+        let ((y, m), (y_v, m_v)) = (targets(train, yt)?, targets(valid, yv)?);
+        groups.push(Group {
+            x: normalized_tensor(xt, &norm, device),
+            y,
+            xv: normalized_tensor(xv, &norm, device),
+            yv: y_v,
+            masks: m.zip(m_v),
+            obs_cols: file.meta().obs_layout.dim(),
+        });
+    }
     let mut obj = BcObjective { groups, vs, net, context, obs_noise: cfg.obs_noise, ema, meta };
     let mut config = serde_json::to_value(cfg).map_err(|e| PolicyError::Invalid(e.to_string()))?;
     if datasets.len() > 1 {

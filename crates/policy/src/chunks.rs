@@ -3,8 +3,13 @@
 
 use std::str::FromStr;
 
-use ndarray::{Array2, Array3};
+use ndarray::{Array2, Array3, Axis, concatenate};
 use serde::{Deserialize, Serialize};
+use tch::{Device, Tensor};
+
+use crate::data::{Split, normalized_tensor};
+use crate::error::PolicyError;
+use crate::normalizer::Normalizer;
 
 /// Horizon, executed prefix and integration steps of a chunked policy.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -35,17 +40,56 @@ impl FromStr for ChunkConfig {
 
     fn from_str(s: &str) -> Result<Self, String> {
         let err = || format!("`{s}` is not a chunk config like h8_e4_i20 (H ≥ 1, 1 ≤ E ≤ H, I ≥ 1)");
-        let parts: Vec<&str> = s.split('_').collect();
-        let [h, e, i] = parts.as_slice() else { return Err(err()) };
-        let num = |p: &str, prefix: char| p.strip_prefix(prefix).and_then(|v| v.parse::<usize>().ok());
-        let (Some(horizon), Some(exec), Some(steps)) = (num(h, 'h'), num(e, 'e'), num(i, 'i')) else {
-            return Err(err());
-        };
+        let [horizon, exec, steps] = numbered_parts(s, ['h', 'e', 'i']).ok_or_else(err)?;
         if horizon == 0 || exec == 0 || exec > horizon || steps == 0 {
             return Err(err());
         }
         Ok(Self { horizon, exec, steps })
     }
+}
+
+/// The action chunk of an MLP-BC policy, `hH_eE`: the network predicts the next H actions from
+/// one observation, (B, D') → (B, H·7); the policy executes the first E, then predicts again.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActionChunk {
+    /// Predicted actions per step, H.
+    pub horizon: usize,
+    /// Actions executed before predicting again, E (1 ≤ E ≤ H).
+    pub exec: usize,
+}
+
+impl ActionChunk {
+    /// The `hH_eE` name.
+    pub fn name(&self) -> String {
+        format!("h{}_e{}", self.horizon, self.exec)
+    }
+}
+
+impl FromStr for ActionChunk {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        let err = || format!("`{s}` is not an action chunk like h8_e4 (H ≥ 1, 1 ≤ E ≤ H)");
+        let [horizon, exec] = numbered_parts(s, ['h', 'e']).ok_or_else(err)?;
+        if horizon == 0 || exec == 0 || exec > horizon {
+            return Err(err());
+        }
+        Ok(Self { horizon, exec })
+    }
+}
+
+/// The numbers of `s` = `{p0}{n0}_{p1}{n1}_…` for the prefixes `p` (`None` if it is not that).
+fn numbered_parts<const K: usize>(s: &str, prefixes: [char; K]) -> Option<[usize; K]> {
+    let parts: Vec<&str> = s.split('_').collect();
+    if parts.len() != K {
+        return None;
+    }
+    let mut out = [0usize; K];
+    for ((o, p), prefix) in out.iter_mut().zip(&parts).zip(prefixes) {
+        *o = p.strip_prefix(prefix)?.parse().ok()?;
+    }
+    Some(out)
 }
 
 /// Chunk targets of one demo: for every step t the actions t … t+H−1, (T, H, A), and the mask
@@ -74,6 +118,35 @@ pub fn chunk_targets(
         }
     }
     (y, m)
+}
+
+/// Inputs (N, D'), chunk targets (N, H, 7) and masks (N, H) of a split, before normalisation.
+pub(crate) type Chunks = (Array2<f32>, Array3<f32>, Array2<f32>);
+
+/// [`Chunks`] of a split: every step of every demo with its next H actions
+/// ([`chunk_targets`]).
+pub(crate) fn chunk_split(s: &Split, horizon: usize, stop: bool) -> Result<Chunks, PolicyError> {
+    let (ys, ms): (Vec<_>, Vec<_>) =
+        s.actions.iter().zip(&s.phases).map(|(a, p)| chunk_targets(a, p, horizon, stop)).unzip();
+    let inv = |e: ndarray::ShapeError| PolicyError::Invalid(e.to_string());
+    let y = concatenate(Axis(0), &ys.iter().map(|a| a.view()).collect::<Vec<_>>()).map_err(inv)?;
+    let m = concatenate(Axis(0), &ms.iter().map(|a| a.view()).collect::<Vec<_>>()).map_err(inv)?;
+    Ok((s.flat_inputs()?, y, m))
+}
+
+/// Chunk targets (N, H, 7), each action normalised with `norm`, as a tensor (N, H, 7) on
+/// `device`.
+pub(crate) fn chunk_tensor(y: &Array3<f32>, norm: &Normalizer, device: Device) -> Tensor {
+    let (n, h, a) = y.dim();
+    let flat = y.to_shape((n * h, a)).expect("contiguous").to_owned();
+    normalized_tensor(&flat, norm, device).view([n as i64, h as i64, a as i64])
+}
+
+/// A mask (N, H) as a float tensor (N, H) on `device`.
+pub(crate) fn mask_tensor(m: &Array2<f32>, device: Device) -> Tensor {
+    Tensor::from_slice(m.as_standard_layout().as_slice().expect("standard layout"))
+        .view([m.nrows() as i64, m.ncols() as i64])
+        .to_device(device)
 }
 
 /// How often chunks cross a phase boundary when re-planning every E steps.
@@ -115,8 +188,14 @@ mod tests {
         let c: ChunkConfig = "h8_e4_i20".parse().unwrap();
         assert_eq!(c, ChunkConfig::N1);
         assert_eq!(c.name(), "h8_e4_i20");
-        for bad in ["h8_e9_i20", "h0_e0_i1", "8_4_20", "h8_e4", "h8_e4_i0"] {
+        for bad in ["h8_e9_i20", "h0_e0_i1", "8_4_20", "h8_e4", "h8_e4_i0", "h8_e4_i20_x1"] {
             assert!(bad.parse::<ChunkConfig>().is_err(), "{bad}");
+        }
+        let a: ActionChunk = "h8_e4".parse().unwrap();
+        assert_eq!(a, ActionChunk { horizon: 8, exec: 4 });
+        assert_eq!(a.name(), "h8_e4");
+        for bad in ["h8_e9", "h0_e0", "h8", "h8_e4_i20", "e4_h8", "h8_e-1"] {
+            assert!(bad.parse::<ActionChunk>().is_err(), "{bad}");
         }
     }
 

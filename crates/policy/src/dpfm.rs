@@ -6,14 +6,14 @@ use std::collections::BTreeMap;
 use std::ops::ControlFlow;
 use std::path::Path;
 
-use ndarray::{Array2, Array3, Axis, concatenate};
+use ndarray::Array2;
 use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor, nn};
 use wiresort_dataset::DemoFile;
 use wiresort_env::Rng;
 
 use crate::checkpoint::{self, CheckpointMeta, ModelConfig};
-use crate::chunks::{ChunkConfig, chunk_targets};
+use crate::chunks::{ChunkConfig, chunk_split, chunk_tensor, mask_tensor};
 use crate::condition::{Condition, ContextDropout, ContextTraining};
 use crate::conv::ConvPath;
 use crate::data::{Split, normalized_tensor};
@@ -85,26 +85,6 @@ impl Velocity for UnetVelocity<'_> {
     fn velocity(&self, a: &Tensor, tau: &Tensor, cond: &Tensor) -> Tensor {
         self.0.forward_with(a, tau, cond, self.1)
     }
-}
-
-/// Inputs (N, D'), chunk targets (N, H, 7) and masks (N, H), before normalisation.
-type Chunks = (Array2<f32>, Array3<f32>, Array2<f32>);
-
-/// [`Chunks`] of a split.
-fn chunk_split(s: &Split, horizon: usize, stop: bool) -> Result<Chunks, PolicyError> {
-    let (ys, ms): (Vec<_>, Vec<_>) =
-        s.actions.iter().zip(&s.phases).map(|(a, p)| chunk_targets(a, p, horizon, stop)).unzip();
-    let inv = |e: ndarray::ShapeError| PolicyError::Invalid(e.to_string());
-    let y = concatenate(Axis(0), &ys.iter().map(|a| a.view()).collect::<Vec<_>>()).map_err(inv)?;
-    let m = concatenate(Axis(0), &ms.iter().map(|a| a.view()).collect::<Vec<_>>()).map_err(inv)?;
-    Ok((s.flat_inputs()?, y, m))
-}
-
-/// Normalised chunk tensor (N, H, 7) on `device`.
-fn chunk_tensor(y: &Array3<f32>, norm: &Normalizer, device: Device) -> Tensor {
-    let (n, h, a) = y.dim();
-    let flat = y.to_shape((n * h, a)).expect("contiguous").to_owned();
-    normalized_tensor(&flat, norm, device).view([n as i64, h as i64, a as i64])
 }
 
 struct DpfmObjective {
@@ -227,11 +207,7 @@ pub fn train_dpfm(
         &f,
         train_actions.view(),
     )?;
-    let mask = |m: &Array2<f32>| {
-        Tensor::from_slice(m.as_slice().expect("standard layout"))
-            .view([m.nrows() as i64, m.ncols() as i64])
-            .to_device(device)
-    };
+    let mask = |m: &Array2<f32>| mask_tensor(m, device);
     let yv = subset(&chunk_tensor(&yv, &meta.action_norm, device), cfg.valid_samples);
     let (a0, tau) = flow_noise(&yv, &mut Rng::substream(cfg.train.seed, "valid_noise", &[]));
     let valid = (

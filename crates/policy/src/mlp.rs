@@ -32,11 +32,22 @@ pub struct MlpConfig {
     /// the network then takes any number of objects (needs `object_encoder`).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub object_set: bool,
+    /// Predict a chunk of the next H actions and execute the first E of it (MLP-BC; none: one
+    /// action per step, as before, and left out of the JSON).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub chunk: Option<crate::chunks::ActionChunk>,
+}
+
+impl MlpConfig {
+    /// Actions per prediction, H (1 without a chunk).
+    pub fn horizon(&self) -> usize {
+        self.chunk.map_or(1, |c| c.horizon)
+    }
 }
 
 impl Default for MlpConfig {
     fn default() -> Self {
-        Self { hidden: vec![256, 256, 256], object_encoder: None, object_set: false }
+        Self { hidden: vec![256, 256, 256], object_encoder: None, object_set: false, chunk: None }
     }
 }
 
@@ -159,7 +170,8 @@ mod tests {
         tch::manual_seed(0);
         let vs = nn::VarStore::new(Device::Cpu);
         let blocks = ObjectBlocks { start: 2, size: 3, count: 2 };
-        let cfg = MlpConfig { hidden: vec![8], object_encoder: Some(vec![4]), object_set: false };
+        let cfg =
+            MlpConfig { hidden: vec![8], object_encoder: Some(vec![4]), object_set: false, chunk: None };
         // 2 proprio + 2 objects × 3 + 1 context value.
         let net = Mlp::with_objects(&vs.root(), 9, 7, &cfg, Some(blocks));
         let names: Vec<String> = vs.variables().into_keys().collect();
@@ -185,7 +197,7 @@ mod tests {
         let vs = nn::VarStore::new(Device::Cpu);
         // Trained with 2 objects of 3 values behind 2 proprioceptive values.
         let blocks = ObjectBlocks { start: 2, size: 3, count: 2 };
-        let cfg = MlpConfig { hidden: vec![8], object_encoder: Some(vec![4]), object_set: true };
+        let cfg = MlpConfig { hidden: vec![8], object_encoder: Some(vec![4]), object_set: true, chunk: None };
         let net = Mlp::with_objects(&vs.root(), 8, 7, &cfg, Some(blocks));
         // Each object is encoded beside the proprioception (3 + 2 → 4), scored 4 → 1, and the
         // trunk sees 2 + 2·4 values whatever the count.

@@ -2,7 +2,9 @@
 //!
 //! Shape timeline of [`MlpPolicy::act`]: observation (D) → [+ phase one-hot (8) + active one-hot
 //! (N) from the phase tracker, for `obs+phase`] → normalised input (1, D') → MLP → (1, 7) in
-//! (−1, 1) → de-normalised action (7), clipped to [−1, 1].
+//! (−1, 1) → de-normalised action (7), clipped to [−1, 1]. With an action chunk `hH_eE` the MLP
+//! gives (1, H·7) every E steps; its first E actions are queued and popped one per step (the phase
+//! tracker still sees every observation).
 
 use std::path::{Path, PathBuf};
 
@@ -205,6 +207,10 @@ pub struct MlpPolicy {
     net: Mlp,
     io: InputPipeline,
     device: Device,
+    /// Actions executed per prediction, E (1 without a chunk).
+    exec: usize,
+    /// The rest of the executed part of the last predicted chunk (empty without a chunk).
+    queue: std::collections::VecDeque<[f32; 7]>,
 }
 
 impl std::fmt::Debug for MlpPolicy {
@@ -228,9 +234,11 @@ impl MlpPolicy {
         io.use_attached_detector()?;
         let mut vs = nn::VarStore::new(device);
         let blocks = Some(meta.obs_layout.object_blocks());
-        let net = crate::fit::init_locked(|| Mlp::with_objects(&vs.root(), io.input_dim(), 7, mlp, blocks));
+        let out = 7 * mlp.horizon();
+        let net = crate::fit::init_locked(|| Mlp::with_objects(&vs.root(), io.input_dim(), out, mlp, blocks));
         load_weights(&mut vs, dir)?;
-        Ok(Self { _vs: vs, net, io, device })
+        let exec = mlp.chunk.map_or(1, |c| c.exec);
+        Ok(Self { _vs: vs, net, io, device, exec, queue: Default::default() })
     }
 
     /// The checkpoint metadata.
@@ -255,6 +263,7 @@ impl Policy for MlpPolicy {
 
     fn reset(&mut self, _seed: u64) {
         self.io.reset();
+        self.queue.clear();
     }
 
     fn set_phase_source(&mut self, source: &PhaseSourceSpec) -> Result<(), PolicyError> {
@@ -263,13 +272,21 @@ impl Policy for MlpPolicy {
 
     fn act(&mut self, obs: &[f32]) -> Result<[f32; 7], PolicyError> {
         let x = self.io.input(obs)?;
+        if let Some(a) = self.queue.pop_front() {
+            return Ok(a);
+        }
         let out = tch::no_grad(|| {
             let t = Tensor::from_slice(&x).reshape([1, x.len() as i64]).to_device(self.device);
             self.net.forward(&t).to_kind(Kind::Float).to_device(Device::Cpu)
         });
-        let mut a = [0f32; 7];
-        out.reshape([7]).f_copy_data(&mut a, 7)?;
-        Ok(self.io.output(a))
+        let n = out.numel();
+        let mut chunk = vec![0f32; n];
+        out.reshape([-1]).f_copy_data(&mut chunk, n)?;
+        for step in chunk.chunks_exact(7).take(self.exec) {
+            let a: [f32; 7] = step.try_into().expect("chunks of 7");
+            self.queue.push_back(self.io.output(a));
+        }
+        Ok(self.queue.pop_front().expect("E ≥ 1 actions queued"))
     }
 }
 

@@ -249,3 +249,57 @@ fn an_object_set_policy_trains_on_two_counts_and_acts_at_a_third() {
     assert!(p.check_layout(&ObsLayout::for_wires(1, 8)).is_err());
     assert!(p.act(&[0.1; 55]).is_err(), "half an object is a layout error");
 }
+
+#[test]
+fn an_action_chunk_policy_predicts_h_actions_and_executes_e_of_them() {
+    let d = dir("chunk");
+    let data = dataset(&d, 1, 3);
+    let chunked = |spec: &str| {
+        let mut cfg = quick(Condition::Obs);
+        cfg.mlp.chunk = Some(spec.parse().unwrap());
+        cfg
+    };
+    let (a, b) = (d.join("h4_e2"), d.join("h4_e2_again"));
+    train(&data, &a, &chunked("h4_e2")).unwrap();
+    train(&data, &b, &chunked("h4_e2")).unwrap();
+    let w = |p: &Path| std::fs::read(p.join("model.safetensors")).unwrap();
+    assert!(w(&a) == w(&b), "same seed, same weights");
+    let meta = wiresort_policy::checkpoint::load_meta(&a).unwrap();
+    assert!(matches!(&meta.model, wiresort_policy::checkpoint::ModelConfig::MlpBc(m)
+        if m.chunk == Some(wiresort_policy::chunks::ActionChunk { horizon: 4, exec: 2 })));
+    // The network gives H·7 values per input.
+    let weights = Tensor::read_safetensors(a.join("model.safetensors")).unwrap();
+    let last_bias =
+        weights.iter().filter(|(n, _)| n.ends_with(".bias")).max_by_key(|(n, _)| n.clone()).unwrap();
+    assert_eq!(last_bias.1.size(), vec![28], "{}", last_bias.0);
+    // The second action of a chunk comes from the first step's observation: two episodes that
+    // share step 0 and differ at step 1 execute the same action at step 1 and differ at step 2.
+    let obs = |k: f32| (0..60).map(|i| (i as f32 * 0.37 + k).sin()).collect::<Vec<f32>>();
+    let (o0, o1, o2) = (obs(0.0), obs(1.0), obs(2.0));
+    let steps = |dir: &Path, second: &[f32], third: &[f32]| {
+        let mut p = MlpPolicy::load(dir, Device::Cpu).unwrap();
+        p.reset(0);
+        [p.act(&o0).unwrap(), p.act(second).unwrap(), p.act(third).unwrap()]
+    };
+    let (x, y) = (steps(&a, &o1, &o2), steps(&a, &o2, &o1));
+    assert_eq!(x[0], y[0]);
+    assert_eq!(x[1], y[1], "executed from the queued chunk");
+    assert_ne!(x[2], y[2], "a new chunk from another observation");
+    // A reset drops the queue: the episode starts with a fresh prediction.
+    let first_on = |o: &[f32]| MlpPolicy::load(&a, Device::Cpu).unwrap().act(o).unwrap();
+    let mut p = MlpPolicy::load(&a, Device::Cpu).unwrap();
+    p.act(&o0).unwrap();
+    p.reset(0);
+    assert_eq!(p.act(&o1).unwrap(), first_on(&o1));
+    // E = 1 predicts at every step.
+    let e1 = d.join("h4_e1");
+    train(&data, &e1, &chunked("h4_e1")).unwrap();
+    let (x, y) = (steps(&e1, &o1, &o2), steps(&e1, &o2, &o1));
+    assert_ne!(x[1], y[1]);
+    // A chunk whose E exceeds H is refused by name.
+    let mut bad = quick(Condition::Obs);
+    bad.mlp.chunk = Some(wiresort_policy::chunks::ActionChunk { horizon: 2, exec: 3 });
+    let e = train(&data, &d.join("bad"), &bad).unwrap_err().to_string();
+    assert!(e.contains("h2_e3"), "{e}");
+    std::fs::remove_dir_all(d).ok();
+}

@@ -358,6 +358,11 @@ pub struct TrainBcArgs {
     /// DPFM-BC does) and validate, save and act with it; 0: the live weights.
     #[arg(long, default_value_t = 0.0)]
     ema_decay: f64,
+    /// Action chunk `hH_eE`: the network predicts the next H actions from each observation
+    /// (masked MSE past a demo's end) and the policy executes the first E before predicting
+    /// again. Default: one action per step.
+    #[arg(long, value_name = "hH_eE")]
+    chunk: Option<wiresort_policy::chunks::ActionChunk>,
 }
 
 /// The object encoder's widths for `train bc`: as given, else the task's default (the task read
@@ -507,6 +512,7 @@ pub fn bc(args: &TrainBcArgs) -> Result<()> {
                 widths => widths,
             },
             object_set: args.object_set,
+            chunk: args.chunk,
         },
         obs_noise: args.obs_noise,
         ema_decay: args.ema_decay,
