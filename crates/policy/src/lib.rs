@@ -52,5 +52,5 @@ pub use optim::{AdamW, AdamWConfig};
 pub use phase_detector::{DetectorMeta, PhaseDetector, PhaseSource, PhaseSourceSpec};
 pub use phase_net::{PhaseArch, PhaseNetConfig};
 pub use phase_train::{PhaseTrainConfig, train_phase};
-pub use policy::{InputPipeline, MlpPolicy, Policy, load_policy};
+pub use policy::{ChunkExecution, InputPipeline, MlpPolicy, Policy, load_policy};
 pub use unet::{Unet1d, UnetConfig};

@@ -294,8 +294,22 @@ fn an_action_chunk_policy_predicts_h_actions_and_executes_e_of_them() {
     // E = 1 predicts at every step.
     let e1 = d.join("h4_e1");
     train(&data, &e1, &chunked("h4_e1")).unwrap();
+    let first_on_e1 = |o: &[f32]| MlpPolicy::load(&e1, Device::Cpu).unwrap().act(o).unwrap();
     let (x, y) = (steps(&e1, &o1, &o2), steps(&e1, &o2, &o1));
     assert_ne!(x[1], y[1]);
+    // Execution overrides: E within 1 … H, a temporal ensemble with k ≥ 0.
+    let mut p = MlpPolicy::load(&e1, Device::Cpu).unwrap();
+    use wiresort_policy::ChunkExecution::{Queue, Temporal};
+    for bad in [Queue(0), Queue(5), Temporal(-1.0), Temporal(f64::NAN)] {
+        let e = p.set_execution(bad).unwrap_err().to_string();
+        assert!(e.contains("h4_e1") && e.contains("4 action(s)"), "{e}");
+    }
+    p.set_execution(Queue(2)).unwrap();
+    let queued = [p.act(&o0).unwrap(), p.act(&o1).unwrap()];
+    p.reset(0);
+    assert_eq!([p.act(&o0).unwrap(), p.act(&o2).unwrap()], queued, "E = 2 now");
+    p.set_execution(Temporal(0.1)).unwrap();
+    assert_eq!(p.act(&o1).unwrap(), first_on_e1(&o1), "a temporal ensemble's first step is the first action");
     // A chunk whose E exceeds H is refused by name.
     let mut bad = quick(Condition::Obs);
     bad.mlp.chunk = Some(wiresort_policy::chunks::ActionChunk { horizon: 2, exec: 3 });

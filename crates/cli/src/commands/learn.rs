@@ -428,9 +428,15 @@ pub struct EvalArgs {
     /// Parallel workers (0: one per core).
     #[arg(long, default_value_t = 0)]
     workers: usize,
-    /// DPFM only: execute this many actions per chunk instead of the trained E.
+    /// Action chunks (DPFM, or MLP-BC trained with --chunk): execute this many actions per
+    /// chunk instead of the trained E.
     #[arg(long, requires = "checkpoint")]
     exec: Option<usize>,
+    /// MLP-BC trained with --chunk: predict at every step and execute the weighted mean of what
+    /// the last H chunks say for the step, weight exp(−K·i) for the i-th oldest (ACT's temporal
+    /// ensemble; K = 0 weights them equally).
+    #[arg(long, value_name = "K", requires = "checkpoint", conflicts_with_all = ["exec", "euler_steps", "noise"])]
+    temporal_ensemble: Option<f64>,
     /// DPFM only: Euler steps per chunk instead of the trained I.
     #[arg(long, requires = "checkpoint")]
     euler_steps: Option<usize>,
@@ -630,8 +636,14 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     let (env_cfg, label) = match (&args.checkpoint, &args.policy) {
         (Some(dir), _) if wiresort_rl::is_rl_run(dir) => {
             let meta = wiresort_rl::policy::load_meta(dir)?;
-            if args.exec.is_some() || args.euler_steps.is_some() || args.noise.is_some() {
-                bail!("--exec/--euler-steps/--noise apply to DPFM checkpoints, not to RL runs");
+            if args.exec.is_some()
+                || args.euler_steps.is_some()
+                || args.noise.is_some()
+                || args.temporal_ensemble.is_some()
+            {
+                bail!(
+                    "--exec/--euler-steps/--noise/--temporal-ensemble apply to BC checkpoints, not to RL runs"
+                );
             }
             let cfg = checkpoint_task(&args.task, dir, meta.task())?;
             (
@@ -649,6 +661,9 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
             let meta = wiresort_policy::checkpoint::load_meta(dir)?;
             let cfg = checkpoint_task_at(&args.task, dir, meta.task(), meta.object_set())?;
             let overrides = match (args.exec, args.euler_steps, args.noise) {
+                _ if args.temporal_ensemble.is_some() => {
+                    format!(", temporal ensemble k {}", args.temporal_ensemble.unwrap_or_default())
+                }
                 (None, None, None) => String::new(),
                 (e, i, n) => format!(
                     ", exec {}, Euler steps {}, noise {}",
@@ -697,17 +712,39 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         match &args.checkpoint {
             Some(dir) => {
                 let layout = wiresort_env::ObsLayout::for_config(&env_cfg);
-                let mut p: Box<dyn wiresort_policy::Policy> =
-                    if args.exec.is_none() && args.euler_steps.is_none() && args.noise.is_none() {
-                        wiresort_rl::policy::load_any(dir, tch::Device::Cpu, &layout)
-                            .map_err(|e| EvalError::Setup(e.to_string()))?
-                    } else {
-                        let mut p = DpfmPolicy::load(dir, tch::Device::Cpu)?;
-                        p.io().check_layout(&layout)?;
-                        p.set_execution(args.exec, args.euler_steps)?;
-                        p.set_noise(args.noise.map_or(NoiseMode::Fresh, NoiseMode::from));
-                        Box::new(p)
-                    };
+                let is_mlp = || {
+                    wiresort_policy::checkpoint::load_meta(dir)
+                        .is_ok_and(|m| matches!(m.model, wiresort_policy::checkpoint::ModelConfig::MlpBc(_)))
+                };
+                let mut p: Box<dyn wiresort_policy::Policy> = if args.exec.is_none()
+                    && args.euler_steps.is_none()
+                    && args.noise.is_none()
+                    && args.temporal_ensemble.is_none()
+                {
+                    wiresort_rl::policy::load_any(dir, tch::Device::Cpu, &layout)
+                        .map_err(|e| EvalError::Setup(e.to_string()))?
+                } else if args.temporal_ensemble.is_some() || is_mlp() {
+                    if args.euler_steps.is_some() || args.noise.is_some() {
+                        return Err(EvalError::Setup(format!(
+                            "{}: --euler-steps/--noise apply to DPFM checkpoints, this is MLP-BC",
+                            dir.display()
+                        )));
+                    }
+                    let mut p = wiresort_policy::MlpPolicy::load(dir, tch::Device::Cpu)?;
+                    p.check_layout(&layout)?;
+                    p.set_execution(match (args.temporal_ensemble, args.exec) {
+                        (Some(k), _) => wiresort_policy::ChunkExecution::Temporal(k),
+                        // --exec is given on this branch.
+                        (None, e) => wiresort_policy::ChunkExecution::Queue(e.unwrap_or(1)),
+                    })?;
+                    Box::new(p)
+                } else {
+                    let mut p = DpfmPolicy::load(dir, tch::Device::Cpu)?;
+                    p.io().check_layout(&layout)?;
+                    p.set_execution(args.exec, args.euler_steps)?;
+                    p.set_noise(args.noise.map_or(NoiseMode::Fresh, NoiseMode::from));
+                    Box::new(p)
+                };
                 if let Some(source) = &phase {
                     p.set_phase_source(source)?;
                 }
