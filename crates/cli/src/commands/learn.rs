@@ -360,7 +360,8 @@ pub struct TrainBcArgs {
     ema_decay: f64,
     /// Action chunk `hH_eE`: the network predicts the next H actions from each observation
     /// (masked MSE past a demo's end) and the policy executes the first E before predicting
-    /// again. Default: one action per step.
+    /// again. N = 1 at 200 demos, six seeds: 63 % one action per step → 83 % with h4_e3
+    /// (docs/results.md, issue 22). Default: one action per step.
     #[arg(long, value_name = "hH_eE")]
     chunk: Option<wiresort_policy::chunks::ActionChunk>,
 }
