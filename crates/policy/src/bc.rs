@@ -11,7 +11,7 @@ use wiresort_dataset::DemoFile;
 use wiresort_env::Rng;
 
 use crate::checkpoint::{self, CheckpointMeta, ModelConfig};
-use crate::chunks::{chunk_split, chunk_tensor, mask_tensor};
+use crate::chunks::{chunk_tensor, mask_tensor, split_chunk_targets};
 use crate::condition::{Condition, ContextDropout, ContextTraining};
 use crate::data::{Split, normalized_tensor};
 use crate::ema::Ema;
@@ -264,11 +264,7 @@ pub fn train_bc_on(
     let files = datasets.iter().map(|d| DemoFile::open(d)).collect::<Result<Vec<_>, _>>()?;
     check_datasets(&files, cfg)?;
     let f = &files[0];
-    if let Some(c) = cfg.mlp.chunk
-        && (c.horizon == 0 || c.exec == 0 || c.exec > c.horizon)
-    {
-        return Err(PolicyError::Invalid(format!("action chunk {} needs 1 ≤ E ≤ H", c.name())));
-    }
+    cfg.mlp.chunk.as_ref().map_or(Ok(()), crate::chunks::ActionChunk::validate)?;
     let mut splits = Vec::with_capacity(files.len());
     let mut demos = Vec::with_capacity(files.len());
     for file in &files {
@@ -324,7 +320,7 @@ pub fn train_bc_on(
         if cfg.mlp.chunk.is_none() {
             return Ok((normalized_tensor(flat, &meta.action_norm, device), None));
         }
-        let (_, y, m) = chunk_split(split, horizon, false)?;
+        let (y, m) = split_chunk_targets(split, horizon, false)?;
         let s = y.dim().0 as i64;
         let y = chunk_tensor(&y, &meta.action_norm, device).view([s, -1]);
         let m = mask_tensor(&m, device).unsqueeze(2).expand([s, horizon as i64, 7], false).reshape([s, -1]);

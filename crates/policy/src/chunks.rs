@@ -64,6 +64,14 @@ impl ActionChunk {
     pub fn name(&self) -> String {
         format!("h{}_e{}", self.horizon, self.exec)
     }
+
+    /// Errors unless 1 ≤ E ≤ H (a chunk built in code rather than parsed).
+    pub fn validate(&self) -> Result<(), PolicyError> {
+        if self.exec == 0 || self.exec > self.horizon {
+            return Err(PolicyError::Invalid(format!("action chunk {} needs 1 ≤ E ≤ H", self.name())));
+        }
+        Ok(())
+    }
 }
 
 impl FromStr for ActionChunk {
@@ -72,10 +80,9 @@ impl FromStr for ActionChunk {
     fn from_str(s: &str) -> Result<Self, String> {
         let err = || format!("`{s}` is not an action chunk like h8_e4 (H ≥ 1, 1 ≤ E ≤ H)");
         let [horizon, exec] = numbered_parts(s, ['h', 'e']).ok_or_else(err)?;
-        if horizon == 0 || exec == 0 || exec > horizon {
-            return Err(err());
-        }
-        Ok(Self { horizon, exec })
+        let c = Self { horizon, exec };
+        c.validate().map_err(|_| err())?;
+        Ok(c)
     }
 }
 
@@ -126,12 +133,22 @@ pub(crate) type Chunks = (Array2<f32>, Array3<f32>, Array2<f32>);
 /// [`Chunks`] of a split: every step of every demo with its next H actions
 /// ([`chunk_targets`]).
 pub(crate) fn chunk_split(s: &Split, horizon: usize, stop: bool) -> Result<Chunks, PolicyError> {
+    let (y, m) = split_chunk_targets(s, horizon, stop)?;
+    Ok((s.flat_inputs()?, y, m))
+}
+
+/// The chunk targets (N, H, 7) and masks (N, H) of a split, demo after demo.
+pub(crate) fn split_chunk_targets(
+    s: &Split,
+    horizon: usize,
+    stop: bool,
+) -> Result<(Array3<f32>, Array2<f32>), PolicyError> {
     let (ys, ms): (Vec<_>, Vec<_>) =
         s.actions.iter().zip(&s.phases).map(|(a, p)| chunk_targets(a, p, horizon, stop)).unzip();
     let inv = |e: ndarray::ShapeError| PolicyError::Invalid(e.to_string());
     let y = concatenate(Axis(0), &ys.iter().map(|a| a.view()).collect::<Vec<_>>()).map_err(inv)?;
     let m = concatenate(Axis(0), &ms.iter().map(|a| a.view()).collect::<Vec<_>>()).map_err(inv)?;
-    Ok((s.flat_inputs()?, y, m))
+    Ok((y, m))
 }
 
 /// Chunk targets (N, H, 7), each action normalised with `norm`, as a tensor (N, H, 7) on

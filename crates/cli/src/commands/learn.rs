@@ -709,14 +709,16 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     tch::set_num_threads(1);
     let sticks = env_cfg.sticks;
     let order_mode: wiresort_oracle::OrderMode = args.order.unwrap_or(Order::Fixed).into();
+    // Execution overrides go to the MLP-BC or the DPFM loader by the checkpoint's model (read once).
+    let mlp_checkpoint = args.checkpoint.as_deref().is_some_and(|dir| {
+        !wiresort_rl::is_rl_run(dir)
+            && wiresort_policy::checkpoint::load_meta(dir)
+                .is_ok_and(|m| matches!(m.model, wiresort_policy::checkpoint::ModelConfig::MlpBc(_)))
+    });
     let make_actor = || -> Result<Actor, EvalError> {
         match &args.checkpoint {
             Some(dir) => {
                 let layout = wiresort_env::ObsLayout::for_config(&env_cfg);
-                let is_mlp = || {
-                    wiresort_policy::checkpoint::load_meta(dir)
-                        .is_ok_and(|m| matches!(m.model, wiresort_policy::checkpoint::ModelConfig::MlpBc(_)))
-                };
                 let mut p: Box<dyn wiresort_policy::Policy> = if args.exec.is_none()
                     && args.euler_steps.is_none()
                     && args.noise.is_none()
@@ -724,7 +726,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
                 {
                     wiresort_rl::policy::load_any(dir, tch::Device::Cpu, &layout)
                         .map_err(|e| EvalError::Setup(e.to_string()))?
-                } else if args.temporal_ensemble.is_some() || is_mlp() {
+                } else if args.temporal_ensemble.is_some() || mlp_checkpoint {
                     if args.euler_steps.is_some() || args.noise.is_some() {
                         return Err(EvalError::Setup(format!(
                             "{}: --euler-steps/--noise apply to DPFM checkpoints, this is MLP-BC",
