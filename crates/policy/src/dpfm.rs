@@ -192,9 +192,10 @@ pub fn train_dpfm(
         cfg.context.fit(cfg.condition, xt.view(), cfg.norm, f.meta().env_config.sticks)?;
     let train_actions = train.flat_actions()?;
     let action_norm = Normalizer::fit(NormKind::Minmax, train_actions.view());
+    let blocks = Some(f.meta().obs_layout.object_blocks());
     let build = || {
         let vs = nn::VarStore::new(device);
-        let net = Unet1d::new(&vs.root(), 7, xt.ncols(), &cfg.model.unet);
+        let net = Unet1d::with_objects(&vs.root(), 7, xt.ncols(), &cfg.model.unet, blocks);
         (vs, net)
     };
     let ((vs, net), (ema_vs, ema_net)) = cfg.train.seeded_init(|| (build(), build()));

@@ -118,7 +118,8 @@ impl DpfmPolicy {
             })
             .collect::<Result<Vec<_>, _>>()?;
         let mut vs = nn::VarStore::new(device);
-        let net = crate::fit::init_locked(|| Unet1d::new(&vs.root(), 7, episodes[0].io.input_dim(), &unet));
+        let (input, blocks) = (episodes[0].io.input_dim(), Some(meta.obs_layout.object_blocks()));
+        let net = crate::fit::init_locked(|| Unet1d::with_objects(&vs.root(), 7, input, &unet, blocks));
         load_weights(&mut vs, dir)?;
         let conv_path = if k > 1 { ConvPath::Matmul } else { ConvPath::Library };
         Ok(Self { _vs: vs, net, chunk, device, noise_mode: NoiseMode::Fresh, conv_path, episodes })

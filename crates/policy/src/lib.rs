@@ -27,6 +27,7 @@ pub mod flow;
 pub mod gripper;
 pub mod mlp;
 pub mod normalizer;
+pub mod object_encoder;
 pub mod optim;
 pub mod parallel;
 pub mod phase_detector;

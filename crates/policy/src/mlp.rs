@@ -1,23 +1,12 @@
-//! The MLP of MLP-BC: `in → [hidden, ReLU] × k → 7, tanh`, optionally with a shared per-object
-//! encoder in front.
-//!
-//! With `object_encoder`, the input (B, D') is split into the proprioceptive part (B, P), the
-//! objects (B, N, S) (one block of S values per stick or wire, [`ObjectBlocks`]) and the rest
-//! (B, R) (the `obs+phase` one-hots); one small MLP (`[width, ReLU] × m`, the same weights for
-//! every object) maps each object to (B, N, E), and the trunk sees
-//! `[proprio, object 0 … object N−1 encodings, rest]` (B, P + N·E + R), so it still knows which
-//! object is which.
-//!
-//! With `object_set` as well, each object is encoded together with the proprioception
-//! (`[object, proprio]` → (B, N, E), so an encoding can say "the object my hand is over"), and
-//! the encodings are pooled instead of concatenated — an attention read-out (a learned score per
-//! encoding, softmax over the objects) beside a max over the objects — so the trunk sees
-//! (B, P + 2E) whatever N is and one network runs at any number of objects (`obs` conditioning
-//! only: the `obs+phase` one-hots are N-wide).
+//! The MLP of MLP-BC: `in → [hidden, ReLU] × k → 7·H, tanh`, optionally with the shared
+//! per-object encoder ([`crate::object_encoder`]) in front: concatenated per-object encodings,
+//! or with `object_set` pooled ones, so one network runs at any number of objects.
 
 use serde::{Deserialize, Serialize};
 use tch::{Tensor, nn, nn::Module};
 use wiresort_env::ObjectBlocks;
+
+use crate::object_encoder::{ObjectEncoder, linears};
 
 /// Network shape.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -51,61 +40,11 @@ impl Default for MlpConfig {
     }
 }
 
-/// The shared encoder and where the objects lie in the input.
-#[derive(Debug)]
-struct ObjectEncoder {
-    blocks: ObjectBlocks,
-    layers: Vec<nn::Linear>,
-    /// Set pooling: the attention score of an object's encoding (E → 1).
-    score: Option<nn::Linear>,
-}
-
-impl ObjectEncoder {
-    /// Width E of one object's encoding.
-    fn width(&self) -> usize {
-        self.layers.last().map_or(self.blocks.size, |l| l.ws.size()[0] as usize)
-    }
-
-    /// (B, D') → (B, P + N·E + R); with set pooling (B, P + N'·S) → (B, P + 2E) for any N'.
-    fn forward(&self, x: &Tensor) -> Tensor {
-        let ObjectBlocks { start, size, count } = self.blocks;
-        let (b, d) = (x.size()[0], x.size()[1]);
-        let count = if self.score.is_some() { (d as usize - start) / size } else { count };
-        let end = (start + size * count) as i64;
-        let proprio = x.narrow(1, 0, start as i64);
-        let mut h = x.narrow(1, start as i64, end - start as i64).reshape([b, count as i64, size as i64]);
-        if self.score.is_some() {
-            // Every object beside the proprioception: (B, N, S + P).
-            h = Tensor::cat(&[h, proprio.unsqueeze(1).expand([b, count as i64, start as i64], false)], 2);
-        }
-        for l in &self.layers {
-            h = l.forward(&h).relu();
-        }
-        match &self.score {
-            None => Tensor::cat(&[proprio, h.reshape([b, -1]), x.narrow(1, end, d - end)], 1),
-            Some(score) => {
-                // (B, N, 1) scores → attention weights over the objects.
-                let w = score.forward(&h).softmax(1, h.kind());
-                let attended = (h.shallow_clone() * w).sum_dim_intlist(1, false, h.kind());
-                let (max, _) = h.max_dim(1, false);
-                Tensor::cat(&[proprio, attended, max], 1)
-            }
-        }
-    }
-}
-
 /// The network. Shapes: input (B, in) → output (B, out) in (−1, 1).
 #[derive(Debug)]
 pub struct Mlp {
     objects: Option<ObjectEncoder>,
     layers: Vec<nn::Linear>,
-}
-
-fn linears(path: &nn::Path, prefix: &str, dims: &[usize]) -> Vec<nn::Linear> {
-    dims.windows(2)
-        .enumerate()
-        .map(|(i, w)| nn::linear(path / format!("{prefix}{i}"), w[0] as i64, w[1] as i64, Default::default()))
-        .collect()
 }
 
 impl Mlp {
@@ -124,20 +63,10 @@ impl Mlp {
         blocks: Option<ObjectBlocks>,
     ) -> Self {
         let objects = match (&cfg.object_encoder, blocks) {
-            (Some(widths), Some(blocks)) if blocks.count > 0 && !widths.is_empty() => {
-                let mut dims = vec![blocks.size + if cfg.object_set { blocks.start } else { 0 }];
-                dims.extend(widths);
-                let width = *widths.last().expect("non-empty") as i64;
-                let score = cfg.object_set.then(|| nn::linear(path / "s", width, 1, Default::default()));
-                Some(ObjectEncoder { blocks, layers: linears(path, "e", &dims), score })
-            }
+            (Some(widths), Some(blocks)) => ObjectEncoder::new(path, blocks, widths, cfg.object_set),
             _ => None,
         };
-        let trunk_in = match &objects {
-            Some(o) if o.score.is_some() => o.blocks.start + 2 * o.width(),
-            Some(o) => input - o.blocks.size * o.blocks.count + o.width() * o.blocks.count,
-            None => input,
-        };
+        let trunk_in = objects.as_ref().map_or(input, |o| o.output_dim(input));
         let mut dims = vec![trunk_in];
         dims.extend(&cfg.hidden);
         dims.push(output);

@@ -11,7 +11,10 @@
 use serde::{Deserialize, Serialize};
 use tch::{Kind, Tensor, nn, nn::Module};
 
+use wiresort_env::ObjectBlocks;
+
 use crate::conv::{Conv, ConvPath, UpConv};
+use crate::object_encoder::ObjectEncoder;
 
 /// Shape of the U-Net.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -30,11 +33,23 @@ pub struct UnetConfig {
     /// without this field means).
     #[serde(default)]
     pub cond_mlp: Vec<usize>,
+    /// Widths of a shared per-object encoder in front of `cond_mlp` ([`crate::object_encoder`]:
+    /// the same small ReLU MLP over every stick's or wire's block of the input; none: the flat
+    /// input, as before, and left out of the JSON).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub object_encoder: Option<Vec<usize>>,
 }
 
 impl Default for UnetConfig {
     fn default() -> Self {
-        Self { channels: vec![32, 64, 128], kernel: 5, groups: 8, time_embed: 64, cond_mlp: vec![256, 256] }
+        Self {
+            channels: vec![32, 64, 128],
+            kernel: 5,
+            groups: 8,
+            time_embed: 64,
+            cond_mlp: vec![256, 256],
+            object_encoder: None,
+        }
     }
 }
 
@@ -66,7 +81,8 @@ impl UnetConfig {
 impl UnetConfig {
     /// Multiply-adds ×2 of one forward pass of one sample (chunk of `horizon` steps of `action`
     /// values, `cond`-dimensional policy input), counting convolutions and linear layers; a
-    /// training step costs about 3× this per sample (forward + backward).
+    /// training step costs about 3× this per sample (forward + backward). Without the object
+    /// encoder (a few per cent of the whole where there is one).
     pub fn forward_flops(&self, action: usize, cond: usize, horizon: usize) -> f64 {
         let k = self.kernel as f64;
         let mut enc = 0.0;
@@ -193,6 +209,7 @@ struct Up {
 /// The conditional 1-D U-Net.
 #[derive(Debug)]
 pub struct Unet1d {
+    objects: Option<ObjectEncoder>,
     encoder: Vec<nn::Linear>,
     time: (nn::Linear, nn::Linear),
     down: Vec<Down>,
@@ -208,6 +225,23 @@ const TAU_SCALE: f64 = 1000.0;
 impl Unet1d {
     /// A U-Net for `action`-dimensional chunks and `cond`-dimensional conditioning.
     pub fn new(p: &nn::Path, action: usize, cond: usize, cfg: &UnetConfig) -> Self {
+        Self::with_objects(p, action, cond, cfg, None)
+    }
+
+    /// As [`Unet1d::new`], with the shared object encoder (variables `objects/e0`, …) over
+    /// `blocks` of the conditioning where `cfg.object_encoder` asks for one.
+    pub fn with_objects(
+        p: &nn::Path,
+        action: usize,
+        cond: usize,
+        cfg: &UnetConfig,
+        blocks: Option<ObjectBlocks>,
+    ) -> Self {
+        let objects = match (&cfg.object_encoder, blocks) {
+            (Some(widths), Some(blocks)) => ObjectEncoder::new(&(p / "objects"), blocks, widths, false),
+            _ => None,
+        };
+        let cond = objects.as_ref().map_or(cond, |o| o.output_dim(cond));
         let d = cfg.time_embed;
         let time = (
             nn::linear(p / "time" / "l0", d as i64, 4 * d as i64, Default::default()),
@@ -258,7 +292,7 @@ impl Unet1d {
             ConvBlock::new(p / "head" / "block", ch[0], ch[0], cfg),
             Conv::new(p / "head" / "out", ch[0], action, 1, 1, 0),
         );
-        Self { encoder, time, down, mid, up, head, cfg: cfg.clone() }
+        Self { objects, encoder, time, down, mid, up, head, cfg: cfg.clone() }
     }
 
     /// Velocity for chunk `a` (B, H, A) at flow time `tau` (B) given conditioning `cond` (B, C).
@@ -277,6 +311,9 @@ impl Unet1d {
         let temb = sinusoidal(&(tau * TAU_SCALE), self.cfg.time_embed);
         let temb = self.time.1.forward(&mish(&self.time.0.forward(&temb)));
         let mut feat = cond.to_kind(x.kind());
+        if let Some(o) = &self.objects {
+            feat = o.forward(&feat);
+        }
         for l in &self.encoder {
             feat = mish(&l.forward(&feat));
         }
@@ -306,7 +343,44 @@ mod tests {
     use tch::Device;
 
     fn cfg() -> UnetConfig {
-        UnetConfig { channels: vec![16, 32, 64], kernel: 5, groups: 8, time_embed: 16, cond_mlp: vec![24] }
+        UnetConfig {
+            channels: vec![16, 32, 64],
+            kernel: 5,
+            groups: 8,
+            time_embed: 16,
+            cond_mlp: vec![24],
+            object_encoder: None,
+        }
+    }
+
+    #[test]
+    fn the_object_encoder_feeds_the_conditioning_and_keeps_the_objects_apart() {
+        tch::manual_seed(3);
+        let vs = nn::VarStore::new(Device::Cpu);
+        // 2 proprio + 2 objects × 3 + 1 context value; each object 3 → 4, so 2 + 8 + 1 = 11
+        // values reach the Mish encoder.
+        let blocks = ObjectBlocks { start: 2, size: 3, count: 2 };
+        let with = UnetConfig { object_encoder: Some(vec![4]), ..cfg() };
+        let net = Unet1d::with_objects(&vs.root(), 7, 9, &with, Some(blocks));
+        let vars = vs.variables();
+        assert_eq!(vars["objects.e0.weight"].size(), vec![4, 3]);
+        assert_eq!(vars["encoder.0.weight"].size(), vec![24, 11]);
+        let a = Tensor::randn([5, 4, 7], (Kind::Float, Device::Cpu));
+        let tau = Tensor::rand([5], (Kind::Float, Device::Cpu));
+        let c = Tensor::randn([5, 9], (Kind::Float, Device::Cpu));
+        assert_eq!(net.forward(&a, &tau, &c).size(), vec![5, 4, 7]);
+        let swapped =
+            Tensor::cat(&[c.narrow(1, 0, 2), c.narrow(1, 5, 3), c.narrow(1, 2, 3), c.narrow(1, 8, 1)], 1);
+        assert!(!net.forward(&a, &tau, &c).allclose(&net.forward(&a, &tau, &swapped), 1e-6, 1e-6, false));
+        // A checkpoint written before the field existed reads as the flat network, and the flat
+        // network's JSON stays as it was.
+        let old = r#"{"channels":[16],"kernel":5,"groups":8,"time_embed":16,"cond_mlp":[24]}"#;
+        assert_eq!(serde_json::from_str::<UnetConfig>(old).unwrap().object_encoder, None);
+        assert!(!serde_json::to_string(&cfg()).unwrap().contains("object_encoder"));
+        // Without blocks (or widths) the input stays flat.
+        let flat_vs = nn::VarStore::new(Device::Cpu);
+        Unet1d::with_objects(&flat_vs.root(), 7, 9, &with, None);
+        assert_eq!(flat_vs.variables()["encoder.0.weight"].size(), vec![24, 9]);
     }
 
     #[test]

@@ -24,6 +24,7 @@ fn tiny(condition: Condition, epochs: usize) -> DpfmConfig {
                 groups: 4,
                 time_embed: 16,
                 cond_mlp: vec![32],
+                object_encoder: None,
             },
             chunk: ChunkConfig { horizon: 5, exec: 2, steps: 3 },
         },
@@ -167,5 +168,22 @@ fn an_interrupted_dpfm_run_resumes_exactly_and_refuses_another_horizon() {
     std::fs::write(&meta, text).unwrap();
     let e = DpfmPolicy::load(&whole, Device::Cpu).unwrap_err().to_string();
     assert!(e.contains("model.safetensors"), "{e}");
+    std::fs::remove_dir_all(d).ok();
+}
+
+#[test]
+fn a_dpfm_with_an_object_encoder_trains_saves_and_acts() {
+    let d = dir("dpfm-objects");
+    let data = dataset(&d, 1, 2);
+    let mut cfg = tiny(Condition::Obs, 1);
+    cfg.model.unet.object_encoder = Some(vec![8]);
+    let out = d.join("run");
+    assert!(train(&data, &out, &cfg, false).best_valid_loss.is_finite());
+    let meta = std::fs::read_to_string(out.join("checkpoint.json")).unwrap();
+    assert!(meta.contains("\"object_encoder\""), "{meta}");
+    // The loaded network has the encoder's weights (loading checks every tensor's shape).
+    let mut p = DpfmPolicy::load(&out, Device::Cpu).unwrap();
+    let a = rollout(&mut p, 5);
+    assert!(a.iter().all(|&v| (-1.0..=1.0).contains(&f32::from_bits(v))));
     std::fs::remove_dir_all(d).ok();
 }

@@ -396,6 +396,10 @@ pub struct TrainDpfmArgs {
     /// (`none`: the raw input feeds FiLM as in Chi et al.).
     #[arg(long, value_delimiter = ',', default_value = "256,256", value_parser = parse_width)]
     cond_mlp: Vec<Option<usize>>,
+    /// Widths of a shared per-object encoder in front of --cond-mlp, comma separated (e.g.
+    /// `64,64`; as `train bc --object-encoder`; `none` or left out: the flat input).
+    #[arg(long, value_delimiter = ',', value_parser = parse_width)]
+    object_encoder: Option<Vec<Option<usize>>>,
     /// Truncate training chunks at phase boundaries (masked out of the loss).
     #[arg(long)]
     stop_at_boundary: bool,
@@ -550,6 +554,11 @@ pub fn dpfm(args: &TrainDpfmArgs) -> Result<()> {
             unet: UnetConfig {
                 channels: args.channels.clone(),
                 cond_mlp: args.cond_mlp.iter().flatten().copied().collect(),
+                object_encoder: args
+                    .object_encoder
+                    .as_ref()
+                    .map(|w| w.iter().flatten().copied().collect::<Vec<_>>())
+                    .filter(|w| !w.is_empty()),
                 ..d.model.unet.clone()
             },
             chunk: args.config,
