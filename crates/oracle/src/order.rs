@@ -18,6 +18,20 @@ pub enum OrderMode {
 }
 
 impl OrderMode {
+    /// The object order a phase tracker can assume for episodes of this mode in task `env`:
+    /// `0, 1, …` for fixed-order sticks; `None` (infer it from the hand's motion) otherwise, and
+    /// for fixed-order wires too, whose expert moves a wire lying on another first
+    /// ([`crate::episode::episode_order`]), so that their order depends on the layout.
+    pub fn tracker_order(self, env: &wiresort_env::EnvConfig) -> Option<Vec<usize>> {
+        let known = self == OrderMode::Fixed && env.task == wiresort_env::TaskKind::Sticks;
+        known.then(|| (0..env.sticks).collect())
+    }
+
+    /// The mode named `name` (as written by [`OrderMode::name`]), if any.
+    pub fn from_name(name: &str) -> Option<Self> {
+        [OrderMode::Fixed, OrderMode::Random, OrderMode::Paired].into_iter().find(|m| m.name() == name)
+    }
+
     /// Lower-case name.
     pub fn name(self) -> &'static str {
         match self {
@@ -104,6 +118,12 @@ mod tests {
         assert_eq!(q[0].seed, q[1].seed);
         assert_ne!(q[1].seed, q[2].seed);
         assert_ne!(q[0].order, q[1].order);
+        let sticks = wiresort_env::EnvConfig::for_sticks(2);
+        assert_eq!(OrderMode::Fixed.tracker_order(&sticks), Some(vec![0, 1]));
+        assert_eq!(OrderMode::Random.tracker_order(&sticks), None);
+        assert_eq!(OrderMode::Fixed.tracker_order(&wiresort_env::EnvConfig::for_cables(2)), None);
+        assert_eq!(OrderMode::from_name("paired"), Some(OrderMode::Paired));
+        assert_eq!(OrderMode::from_name("sorted"), None);
         let f = plan(OrderMode::Fixed, 3, 1, 4);
         assert!(f.iter().all(|e| e.order == vec![0, 1, 2]));
         assert_eq!(plan(OrderMode::Fixed, 3, 1, 2), f[..2].to_vec(), "prefix-stable");

@@ -99,8 +99,8 @@ impl CheckpointMeta {
             env: Some(m.env_config.clone()),
             goal_yaw: m.env_config.goal_yaw,
             gripper_levels: GripperLevels::of_labels(actions.column(6).iter().copied()),
-            tracker_order: (m.order_mode == OrderMode::Fixed.name())
-                .then(|| (0..m.env_config.sticks).collect()),
+            tracker_order: OrderMode::from_name(&m.order_mode)
+                .and_then(|mode| mode.tracker_order(&m.env_config)),
             dataset: f.path().display().to_string(),
             dataset_fingerprint: fingerprint(f.path())?,
             also_datasets: Vec::new(),

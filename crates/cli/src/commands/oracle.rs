@@ -100,7 +100,7 @@ pub fn stats(args: &StatsArgs) -> Result<()> {
     let wall = start.elapsed().as_secs_f64();
 
     let env = WireSortEnv::new(env_cfg.clone())?;
-    let tracker_order = (mode == OrderMode::Fixed).then(|| (0..env_cfg.sticks).collect::<Vec<_>>());
+    let tracker_order = mode.tracker_order(&env_cfg);
     let n = episodes.len() as f64;
     let ok: Vec<&Episode> = episodes.iter().filter(|e| e.success).collect();
     let lens: Vec<f64> = episodes.iter().map(|e| e.len() as f64).collect();

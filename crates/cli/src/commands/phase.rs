@@ -144,7 +144,7 @@ pub fn accuracy(args: &PhaseAccuracyArgs) -> Result<()> {
     let f = DemoFile::open(&args.dataset)?;
     let m = f.meta();
     let env = m.env_config.clone();
-    let order = (m.order_mode == OrderMode::Fixed.name()).then(|| (0..env.sticks).collect::<Vec<_>>());
+    let order = OrderMode::from_name(&m.order_mode).and_then(|mode| mode.tracker_order(&env));
     let oracle = OracleConfig::for_env(&env);
     let tracker = || PhaseTracker::for_env(oracle.clone(), &env, order.clone());
     let mut sources = vec![("tracker".to_string(), PhaseSource::Tracker(Box::new(tracker())))];
