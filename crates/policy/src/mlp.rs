@@ -62,10 +62,7 @@ impl Mlp {
         cfg: &MlpConfig,
         blocks: Option<ObjectBlocks>,
     ) -> Self {
-        let objects = match (&cfg.object_encoder, blocks) {
-            (Some(widths), Some(blocks)) => ObjectEncoder::new(path, blocks, widths, cfg.object_set),
-            _ => None,
-        };
+        let objects = ObjectEncoder::new(path, blocks, cfg.object_encoder.as_deref(), cfg.object_set);
         let trunk_in = objects.as_ref().map_or(input, |o| o.output_dim(input));
         let mut dims = vec![trunk_in];
         dims.extend(&cfg.hidden);

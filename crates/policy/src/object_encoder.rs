@@ -35,9 +35,15 @@ pub struct ObjectEncoder {
 
 impl ObjectEncoder {
     /// The encoder of widths `widths` over `blocks` under `path` (variables `e0`, `e1`, …, and
-    /// `s` with `set` pooling), or `None` where there is nothing to encode (no widths, no
-    /// objects).
-    pub fn new(path: &nn::Path, blocks: ObjectBlocks, widths: &[usize], set: bool) -> Option<Self> {
+    /// `s` with `set` pooling), or `None` where there is nothing to encode (no blocks, no or
+    /// empty widths, no objects).
+    pub fn new(
+        path: &nn::Path,
+        blocks: Option<ObjectBlocks>,
+        widths: Option<&[usize]>,
+        set: bool,
+    ) -> Option<Self> {
+        let (blocks, widths) = (blocks?, widths?);
         let &width = widths.last()?;
         if blocks.count == 0 {
             return None;

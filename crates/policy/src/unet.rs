@@ -237,10 +237,7 @@ impl Unet1d {
         cfg: &UnetConfig,
         blocks: Option<ObjectBlocks>,
     ) -> Self {
-        let objects = match (&cfg.object_encoder, blocks) {
-            (Some(widths), Some(blocks)) => ObjectEncoder::new(&(p / "objects"), blocks, widths, false),
-            _ => None,
-        };
+        let objects = ObjectEncoder::new(&(p / "objects"), blocks, cfg.object_encoder.as_deref(), false);
         let cond = objects.as_ref().map_or(cond, |o| o.output_dim(cond));
         let d = cfg.time_embed;
         let time = (
