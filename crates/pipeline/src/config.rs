@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 use wiresort_env::TaskKind;
 use wiresort_oracle::OrderMode;
-use wiresort_policy::{BcConfig, DpfmConfig};
+use wiresort_policy::{BcConfig, Condition, DpfmConfig, PhaseTrainConfig};
 use wiresort_rl::RlConfig;
 
 use crate::PipelineError;
@@ -35,6 +35,10 @@ pub struct PipelineConfig {
     pub seed: u64,
     /// Demonstration collection.
     pub collect: CollectStage,
+    /// A learned phase detector trained on the demos; every `obs+phase` policy of the pipeline
+    /// then takes its phase context from it instead of the heuristic tracker.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phase: Option<PhaseStage>,
     /// Behaviour-cloning policies (each its own stage).
     pub bc: Vec<BcStage>,
     /// Residual TD3 on one of the BC policies.
@@ -53,6 +57,17 @@ pub struct CollectStage {
     pub order: OrderMode,
     /// DART-style Gaussian noise on executed actions (labels stay the expert's).
     pub action_noise: f64,
+}
+
+/// The learned phase detector (`wiresort train phase`), trained on the collected demos into
+/// `phase/` and attached to every `obs+phase` BC policy's checkpoint (`phase_detector/`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PhaseStage {
+    /// Detector network and training (missing fields: the `train phase` defaults, a GRU of 128
+    /// for 30 epochs).
+    #[serde(default)]
+    pub config: PhaseTrainConfig,
 }
 
 /// Which BC trainer.
@@ -78,6 +93,16 @@ pub struct BcStage {
     /// stage hashes from before it are unchanged).
     #[serde(default = "one", skip_serializing_if = "is_one")]
     pub members: usize,
+}
+
+impl BcKind {
+    /// What the policy is conditioned on.
+    pub fn condition(&self) -> Condition {
+        match self {
+            BcKind::MlpBc(c) => c.condition,
+            BcKind::Dpfm(c) => c.condition,
+        }
+    }
 }
 
 fn one() -> usize {
@@ -149,6 +174,9 @@ impl PipelineConfig {
         if self.bc.iter().any(|b| b.members == 0) {
             return Err("`members` of a `bc` stage must be ≥ 1".into());
         }
+        if self.phase.is_some() && !self.bc.iter().any(|b| b.kind.condition() == Condition::ObsPhase) {
+            return Err("`phase` trains a detector for `obs+phase` policies, and no `bc` stage is one".into());
+        }
         if self.sticks == 0 || self.collect.demos == 0 || self.eval.episodes == 0 {
             return Err("`sticks`, `collect.demos` and `eval.episodes` must be ≥ 1".into());
         }
@@ -179,6 +207,13 @@ mod tests {
         v["colect"] = serde_json::json!({});
         let e = serde_json::from_value::<PipelineConfig>(v).unwrap_err().to_string();
         assert!(e.contains("colect"), "{e}");
+        // A detector no policy reads is refused; cables2 feeds its obs+phase DPFM from one.
+        let c2 = PipelineConfig::load("cables2").unwrap();
+        assert!(c2.phase.is_some() && c2.bc.iter().any(|b| b.kind.condition() == Condition::ObsPhase));
+        let mut c = PipelineConfig::load("n1").unwrap();
+        c.phase = c2.phase.clone();
+        let e = c.validate().unwrap_err();
+        assert!(e.contains("`phase`") && e.contains("obs+phase"), "{e}");
         let e = PipelineConfig::load("nope").unwrap_err().to_string();
         assert!(e.contains("quick, n1, n1_200, n2"), "{e}");
     }

@@ -1,5 +1,6 @@
 //! The whole pipeline as stages, each a run dir under one pipeline dir:
-//! `collect/demos.h5` → `bc_NAME/` (MLP-BC, DPFM-BC) → `residual/` → `eval/NAME.json`.
+//! `collect/demos.h5` → `phase/` (a learned phase detector, optional) → `bc_NAME/` (MLP-BC,
+//! DPFM-BC; an `obs+phase` one with the detector attached) → `residual/` → `eval/NAME.json`.
 //!
 //! A finished stage writes `stage.json` holding a content hash of its config and of the stages it
 //! depends on; a later run skips a stage whose hash matches, resumes one that was interrupted
@@ -17,9 +18,9 @@ use wiresort_dataset::{CollectOptions, collect};
 use wiresort_env::EnvConfig;
 use wiresort_env::rng::derive_seed;
 use wiresort_oracle::OracleConfig;
-use wiresort_policy::{EpochMetrics, train_bc, train_dpfm};
+use wiresort_policy::{Condition, EpochMetrics, train_bc, train_dpfm, train_phase};
 
-pub use config::{BcKind, BcStage, PipelineConfig};
+pub use config::{BcKind, BcStage, PhaseStage, PipelineConfig};
 
 /// Errors of the pipeline.
 #[derive(Debug, thiserror::Error)]
@@ -274,11 +275,40 @@ pub fn run(
         .map_err(|e| e.to_string())
         .map_err(stage_err("collect"))
     })?;
+    // The learned phase detector.
+    let phase_dir = dir.join("phase");
+    let phase_hash = match &cfg.phase {
+        None => None,
+        Some(p) => {
+            let h = hash_of(&[&serde_json::to_value(p).expect("JSON"), &collect_hash.clone().into()]);
+            r.stage("phase", &h, &mut |sdir, o| {
+                let resume = fresh_unless_resumable(sdir, wiresort_policy::fit::TRAIN_STATE)?;
+                let train = wiresort_policy::TrainConfig {
+                    seed: derive_seed(cfg.seed, "phase", &[]),
+                    ..p.config.train.clone()
+                };
+                let pc = wiresort_policy::PhaseTrainConfig { train, ..p.config.clone() };
+                let e = pc.train.epochs;
+                train_phase(&demos, sdir, &pc, device, resume, &mut |m| {
+                    o.bc_epoch("phase", m, e);
+                    std::ops::ControlFlow::Continue(())
+                })
+                .map(|_| ())
+                .map_err(|e| e.to_string())
+                .map_err(stage_err("phase"))
+            })?;
+            Some(h)
+        }
+    };
     // Behaviour cloning.
     let mut bc_hashes = std::collections::BTreeMap::new();
     for b in &cfg.bc {
         let name = format!("bc_{}", b.name);
-        let h = hash_of(&[&serde_json::to_value(b).expect("JSON"), &collect_hash.clone().into()]);
+        // An `obs+phase` policy takes its phase from the pipeline's detector, when it has one.
+        let detector = phase_hash.as_ref().filter(|_| b.kind.condition() == Condition::ObsPhase);
+        let mut parts = vec![serde_json::to_value(b).expect("JSON"), collect_hash.clone().into()];
+        parts.extend(detector.map(|h| serde_json::Value::from(h.clone())));
+        let h = hash_of(&parts.iter().collect::<Vec<_>>());
         bc_hashes.insert(b.name.clone(), h.clone());
         let seed = derive_seed(cfg.seed, "bc", &[]);
         r.stage(&name, &h, &mut |sdir, o| {
@@ -309,8 +339,18 @@ pub fn run(
                 };
                 res.map(|_| ()).map_err(|e| e.to_string()).map_err(stage_err(&name))
             };
+            // The detector goes beside the weights of the checkpoint that is loaded.
+            let attach = |sdir: &Path| -> Result<(), PipelineError> {
+                match detector {
+                    Some(_) => wiresort_policy::phase_detector::attach(sdir, &phase_dir)
+                        .map_err(|e| e.to_string())
+                        .map_err(stage_err(&name)),
+                    None => Ok(()),
+                }
+            };
             if b.members <= 1 {
-                return train_one(sdir, seed);
+                train_one(sdir, seed)?;
+                return attach(sdir);
             }
             // An ensemble: the members with the seeds seed, seed + 1, … in members/mK, then the
             // ensemble checkpoint over them.
@@ -323,7 +363,8 @@ pub fn run(
             }
             wiresort_policy::ensemble::save(sdir, &dirs, true)
                 .map_err(|e| e.to_string())
-                .map_err(stage_err(&name))
+                .map_err(stage_err(&name))?;
+            dirs.iter().try_for_each(|d| attach(d))
         })?;
     }
     // Residual RL.

@@ -114,3 +114,43 @@ fn the_wire_task_runs_through_every_stage() {
     }
     std::fs::remove_dir_all(&d).ok();
 }
+
+#[test]
+fn a_phase_stage_trains_a_detector_that_the_obs_phase_policies_carry() {
+    // A detector trained on the pipeline's demos goes into `phase/` and beside the weights of
+    // the `obs+phase` MLP (not of the `obs` DPFM); the policy's stage depends on it.
+    let d = std::env::temp_dir().join(format!("wiresort-pipeline-phase-{}", std::process::id()));
+    std::fs::remove_dir_all(&d).ok();
+    let mut cfg = tiny();
+    cfg.residual = None;
+    cfg.eval.episodes = 1;
+    let wiresort_pipeline::BcKind::MlpBc(mlp) = &mut cfg.bc[0].kind else {
+        panic!("tiny's first stage is MLP-BC")
+    };
+    mlp.condition = wiresort_policy::Condition::ObsPhase;
+    cfg.phase = Some(
+        serde_json::from_value(serde_json::json!({
+            "config": { "model": { "hidden": 16 }, "train": { "epochs": 1, "batch_size": 2, "threads": 1 } }
+        }))
+        .unwrap(),
+    );
+    let mut log = Log::default();
+    let s = run(&cfg, &d, Device::Cpu, &mut log).unwrap();
+    let names: Vec<&str> = log.0.iter().map(|x| x.0.as_str()).collect();
+    assert_eq!(names, ["collect", "phase", "bc_mlp", "bc_dpfm", "eval_mlp", "eval_dpfm"]);
+    assert_eq!(s.policies.len(), 2);
+    let attached = d.join("bc_mlp").join(wiresort_policy::phase_detector::ATTACHED);
+    assert_eq!(
+        std::fs::read(attached.join("model.safetensors")).unwrap(),
+        std::fs::read(d.join("phase/model.safetensors")).unwrap()
+    );
+    assert!(!d.join("bc_dpfm").join(wiresort_policy::phase_detector::ATTACHED).exists());
+    // Without the detector the obs+phase policy would be another policy: its stage refuses.
+    let mut without = cfg.clone();
+    without.phase = None;
+    match run(&without, &d, Device::Cpu, &mut Log::default()) {
+        Err(PipelineError::Changed { stage, .. }) => assert_eq!(stage, "bc_mlp"),
+        other => panic!("expected a changed-config error, got {other:?}"),
+    }
+    std::fs::remove_dir_all(&d).ok();
+}

@@ -119,6 +119,25 @@ fn bc_runs(run: &Path) -> Result<Vec<(String, PathBuf)>, ReportError> {
 /// BC learning curve of the run in `run` (metrics.jsonl with `epoch` records; an ensemble: each
 /// member's).
 fn bc_section(doc: &mut Doc, name: &str, run: &Path) -> Result<(), ReportError> {
+    fit_section(doc, "BC", name, run, "")
+}
+
+/// Learning curve of the phase detector trained in `run`, with its validation accuracy.
+fn phase_detector_section(doc: &mut Doc, run: &Path) -> Result<(), ReportError> {
+    let meta = run.join("detector.json");
+    let text = std::fs::read_to_string(&meta).map_err(|e| input(&meta)(format!("cannot read: {e}")))?;
+    let v: Value = serde_json::from_str(&text).map_err(|e| input(&meta)(format!("invalid: {e}")))?;
+    let note = format!(
+        " Per-step accuracy of (phase, active object) on the validation demos: {:.2} % (epoch {}); \
+         every `obs+phase` policy of this pipeline takes its phase from this detector.",
+        100.0 * num(&v, "valid_accuracy"),
+        num(&v, "epoch")
+    );
+    fit_section(doc, "phase detector", "phase", run, &note)
+}
+
+/// The learning curve of a supervised run (`kind` BC or phase detector) named `name`, then `note`.
+fn fit_section(doc: &mut Doc, kind: &str, name: &str, run: &Path, note: &str) -> Result<(), ReportError> {
     let runs = bc_runs(run)?;
     let mut series = Vec::new();
     let mut m = Vec::new();
@@ -132,17 +151,17 @@ fn bc_section(doc: &mut Doc, name: &str, run: &Path) -> Result<(), ReportError> 
             });
         }
     }
-    let file = format!("bc_{name}_loss.png");
+    let file = format!("{}_{name}_loss.png", if kind == "BC" { "bc" } else { "fit" });
     plot::panels_png(
         &doc.path(&file)?,
         (1, 1),
-        &[Panel { title: format!("{name}: BC loss"), x: "epoch".into(), y: "loss".into(), series }],
+        &[Panel { title: format!("{name}: {kind} loss"), x: "epoch".into(), y: "loss".into(), series }],
     )?;
     let last = m.last().map(|r| (num(r, "epoch"), num(r, "valid_loss"))).unwrap_or((0.0, f64::NAN));
     let members = if runs.len() > 1 { format!(", an ensemble of {}", runs.len()) } else { String::new() };
     let _ = writeln!(
         doc.md,
-        "### BC `{name}` ({}{members})\n\n{} epochs, final validation loss {:.4}{}.\n",
+        "### {kind} `{name}` ({}{members})\n\n{} epochs, final validation loss {:.4}{}.{note}\n",
         run.display(),
         last.0,
         last.1,
@@ -399,6 +418,9 @@ pub fn write_report(dir: &Path, force: bool) -> Result<PathBuf, ReportError> {
             phase_section(&mut doc, &demos)?;
         }
         let _ = writeln!(doc.md, "## Training\n");
+        if dir.join("phase").join("detector.json").is_file() {
+            phase_detector_section(&mut doc, &dir.join("phase"))?;
+        }
         for n in &names {
             let run = if n == "residual" { dir.join("residual") } else { dir.join(format!("bc_{n}")) };
             if !run.join("metrics.jsonl").is_file() && !run.join("members").is_dir() {
