@@ -265,7 +265,11 @@ pub fn run(
         let done = std::sync::atomic::AtomicUsize::new(0);
         let total = c.demos;
         let report = std::sync::Mutex::new(o);
-        collect(&opts, &|_| {
+        // Progress counts the successful episodes (the demos kept), not every episode run.
+        collect(&opts, &|ep| {
+            if !ep.success {
+                return;
+            }
             let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
             if let Ok(mut o) = report.lock() {
                 o.demo(n.min(total), total);
