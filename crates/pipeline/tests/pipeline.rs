@@ -121,19 +121,8 @@ fn a_phase_stage_trains_a_detector_that_the_obs_phase_policies_carry() {
     // the `obs+phase` MLP (not of the `obs` DPFM); the policy's stage depends on it.
     let d = std::env::temp_dir().join(format!("wiresort-pipeline-phase-{}", std::process::id()));
     std::fs::remove_dir_all(&d).ok();
-    let mut cfg = tiny();
-    cfg.residual = None;
-    cfg.eval.episodes = 1;
-    let wiresort_pipeline::BcKind::MlpBc(mlp) = &mut cfg.bc[0].kind else {
-        panic!("tiny's first stage is MLP-BC")
-    };
-    mlp.condition = wiresort_policy::Condition::ObsPhase;
-    cfg.phase = Some(
-        serde_json::from_value(serde_json::json!({
-            "config": { "model": { "hidden": 16 }, "train": { "epochs": 1, "batch_size": 2, "threads": 1 } }
-        }))
-        .unwrap(),
-    );
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/tiny_phase.json");
+    let cfg = PipelineConfig::load(p.to_str().unwrap()).unwrap();
     let mut log = Log::default();
     let s = run(&cfg, &d, Device::Cpu, &mut log).unwrap();
     let names: Vec<&str> = log.0.iter().map(|x| x.0.as_str()).collect();

@@ -51,6 +51,22 @@ fn a_pipeline_report_has_its_tables_and_plots() {
 }
 
 /// An eval file with `k` successes of `n` episodes (the fields `wiresort eval --out` writes).
+#[test]
+fn a_pipeline_with_a_phase_detector_reports_its_training() {
+    let d = std::env::temp_dir().join(format!("wiresort-report-phase-{}", std::process::id()));
+    std::fs::remove_dir_all(&d).ok();
+    let cfg_file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../pipeline/tests/tiny_phase.json");
+    let cfg = PipelineConfig::load(cfg_file.to_str().unwrap()).unwrap();
+    wiresort_pipeline::run(&cfg, &d, tch::Device::Cpu, &mut Quiet).unwrap();
+    let text = std::fs::read_to_string(wiresort_report::write_report(&d, false).unwrap()).unwrap();
+    for p in ["### phase detector `phase`", "validation demos:", "(fit_phase_loss.png)", "(bc_mlp_loss.png)"]
+    {
+        assert!(text.contains(p), "report.md lacks {p}:\n{text}");
+    }
+    assert!(std::fs::metadata(d.join("fit_phase_loss.png")).unwrap().len() > 5_000);
+    std::fs::remove_dir_all(&d).ok();
+}
+
 fn eval_file(path: &std::path::Path, k: usize, n: usize) {
     let per: Vec<_> = (0..n)
         .map(|i| serde_json::json!({"seed": i, "success": i < k, "ret": 1.0, "length": 100, "final_phase": null}))
