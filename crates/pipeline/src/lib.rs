@@ -1,6 +1,7 @@
 //! The whole pipeline as stages, each a run dir under one pipeline dir:
 //! `collect/demos.h5` → `phase/` (a learned phase detector, optional) → `bc_NAME/` (MLP-BC,
-//! DPFM-BC; an `obs+phase` one with the detector attached) → `residual/` → `eval/NAME.json`.
+//! DPFM-BC; an `obs+phase` one with the detector attached) → `residual/`, every policy evaluated
+//! as soon as it is trained (`eval_NAME/eval.json`).
 //!
 //! A finished stage writes `stage.json` holding a content hash of its config and of the stages it
 //! depends on; a later run skips a stage whose hash matches, resumes one that was interrupted
@@ -304,7 +305,8 @@ pub fn run(
             Some(h)
         }
     };
-    // Behaviour cloning.
+    // Behaviour cloning, each policy evaluated once trained.
+    let mut results = Vec::new();
     let mut bc_hashes = std::collections::BTreeMap::new();
     for b in &cfg.bc {
         let name = format!("bc_{}", b.name);
@@ -370,13 +372,10 @@ pub fn run(
                 .map_err(stage_err(&name))?;
             dirs.iter().try_for_each(|d| attach(d))
         })?;
+        // Evaluated as soon as it is trained: its numbers do not wait for the residual stage.
+        results.push(eval_stage(&mut r, &env, &cfg.eval, &b.name, &dir.join(&name), &h)?);
     }
     // Residual RL.
-    let mut policies: Vec<(String, PathBuf, String)> = cfg
-        .bc
-        .iter()
-        .map(|b| (b.name.clone(), dir.join(format!("bc_{}", b.name)), bc_hashes[&b.name].clone()))
-        .collect();
     if let Some(res) = &cfg.residual {
         let base_hash = bc_hashes[&res.base].clone();
         let rl = wiresort_rl::RlConfig { seed: derive_seed(cfg.seed, "residual", &[]), ..res.config.clone() };
@@ -405,45 +404,7 @@ pub fn run(
             .map_err(|e| e.to_string())
             .map_err(stage_err("residual"))
         })?;
-        policies.push(("residual".into(), dir.join("residual"), h));
-    }
-    // Evaluation.
-    let e = &cfg.eval;
-    let mut results = Vec::new();
-    for (name, run_dir, h) in &policies {
-        let stage = format!("eval_{name}");
-        let eh = hash_of(&[&serde_json::to_value(e).expect("JSON"), &h.clone().into()]);
-        r.stage(&stage, &eh, &mut |sdir, o| {
-            let (done, ok) = (AtomicUsize::new(0), AtomicUsize::new(0));
-            let report = {
-                let o = std::sync::Mutex::new(&mut *o);
-                evaluate(run_dir, &env, e.episodes, e.seed, &|r| {
-                    let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-                    let k = ok.fetch_add(usize::from(r.success), Ordering::Relaxed) + usize::from(r.success);
-                    if let Ok(mut o) = o.lock() {
-                        o.eval_episode(name, n, e.episodes, k);
-                    }
-                })
-                .map_err(stage_err(&stage))?
-            };
-            let text =
-                serde_json::to_string_pretty(&report).map_err(|x| PipelineError::Config(x.to_string()))?;
-            write_atomic(&sdir.join("eval.json"), text.as_bytes())?;
-            o.evaluated(name, report.success_rate, report.episodes);
-            Ok(())
-        })?;
-        let path = dir.join(&stage).join("eval.json");
-        let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).map_err(io(&path))?)
-            .map_err(|x| PipelineError::Io { path: path.clone(), message: x.to_string() })?;
-        let f = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
-        results.push(PolicyResult {
-            name: name.clone(),
-            run_dir: run_dir.display().to_string(),
-            success: f("success_rate"),
-            episodes: v["episodes"].as_u64().unwrap_or(0) as usize,
-            return_mean: f("return_mean"),
-            length_mean: f("length_mean"),
-        });
+        results.push(eval_stage(&mut r, &env, &cfg.eval, "residual", &dir.join("residual"), &h)?);
     }
     let summary = Summary {
         name: cfg.name.clone(),
@@ -456,6 +417,50 @@ pub fn run(
     write_atomic(&path, text.as_bytes())?;
     write_atomic(&dir.join(PIPELINE_JSON), resolved.as_bytes())?;
     Ok(summary)
+}
+
+/// The `eval_NAME` stage of the policy in `run_dir` (whose stage hash is `h`): `e.episodes`
+/// held-out episodes, then its row of the summary.
+fn eval_stage(
+    r: &mut Runner<'_>,
+    env: &EnvConfig,
+    e: &config::EvalStage,
+    name: &str,
+    run_dir: &Path,
+    h: &str,
+) -> Result<PolicyResult, PipelineError> {
+    let stage = format!("eval_{name}");
+    let eh = hash_of(&[&serde_json::to_value(e).expect("JSON"), &h.into()]);
+    r.stage(&stage, &eh, &mut |sdir, o| {
+        let (done, ok) = (AtomicUsize::new(0), AtomicUsize::new(0));
+        let report = {
+            let o = std::sync::Mutex::new(&mut *o);
+            evaluate(run_dir, env, e.episodes, e.seed, &|r| {
+                let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+                let k = ok.fetch_add(usize::from(r.success), Ordering::Relaxed) + usize::from(r.success);
+                if let Ok(mut o) = o.lock() {
+                    o.eval_episode(name, n, e.episodes, k);
+                }
+            })
+            .map_err(stage_err(&stage))?
+        };
+        let text = serde_json::to_string_pretty(&report).map_err(|x| PipelineError::Config(x.to_string()))?;
+        write_atomic(&sdir.join("eval.json"), text.as_bytes())?;
+        o.evaluated(name, report.success_rate, report.episodes);
+        Ok(())
+    })?;
+    let path = r.dir.join(&stage).join("eval.json");
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).map_err(io(&path))?)
+        .map_err(|x| PipelineError::Io { path: path.clone(), message: x.to_string() })?;
+    let f = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+    Ok(PolicyResult {
+        name: name.to_string(),
+        run_dir: run_dir.display().to_string(),
+        success: f("success_rate"),
+        episodes: v["episodes"].as_u64().unwrap_or(0) as usize,
+        return_mean: f("return_mean"),
+        length_mean: f("length_mean"),
+    })
 }
 
 /// Evaluates a BC or RL run dir on `episodes` held-out episodes (2 workers); `on_done` sees

@@ -1,6 +1,6 @@
-//! The pipeline end to end on a tiny config: every stage runs once, a re-run skips them all, an
-//! interrupted residual stage resumes while finished stages are skipped, a changed config is
-//! refused with the stage named.
+//! The pipeline end to end on a tiny config: every stage runs once (each policy evaluated as
+//! soon as it is trained), a re-run skips them all, an interrupted residual stage resumes while
+//! finished stages are skipped, a changed config is refused with the stage named.
 
 use std::path::PathBuf;
 
@@ -58,7 +58,7 @@ fn stages_run_once_skip_resume_and_refuse_a_changed_config() {
     let mut log = Log::default();
     let s = run(&cfg, &d, Device::Cpu, &mut log).unwrap();
     let names: Vec<&str> = log.0.iter().map(|x| x.0.as_str()).collect();
-    assert_eq!(names, ["collect", "bc_mlp", "bc_dpfm", "residual", "eval_mlp", "eval_dpfm", "eval_residual"]);
+    assert_eq!(names, ["collect", "bc_mlp", "eval_mlp", "bc_dpfm", "eval_dpfm", "residual", "eval_residual"]);
     assert!(log.0.iter().all(|x| x.1 == Outcome::Ran && !x.2));
     assert_eq!(s.policies.len(), 3);
     assert_eq!(s.residual_base.as_deref(), Some("mlp"));
@@ -126,7 +126,7 @@ fn a_phase_stage_trains_a_detector_that_the_obs_phase_policies_carry() {
     let mut log = Log::default();
     let s = run(&cfg, &d, Device::Cpu, &mut log).unwrap();
     let names: Vec<&str> = log.0.iter().map(|x| x.0.as_str()).collect();
-    assert_eq!(names, ["collect", "phase", "bc_mlp", "bc_dpfm", "eval_mlp", "eval_dpfm"]);
+    assert_eq!(names, ["collect", "phase", "bc_mlp", "eval_mlp", "bc_dpfm", "eval_dpfm"]);
     assert_eq!(s.policies.len(), 2);
     let attached = d.join("bc_mlp").join(wiresort_policy::phase_detector::ATTACHED);
     assert_eq!(
