@@ -73,6 +73,13 @@ fn stage_err(stage: &str) -> impl FnOnce(String) -> PipelineError + '_ {
 struct StageMarker {
     stage: String,
     hash: String,
+    /// Wall seconds of the run that finished the stage (absent in markers written before the
+    /// field existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    seconds: Option<f64>,
+    /// Whether that run resumed an interrupted one (its seconds are then the last part only).
+    #[serde(default)]
+    resumed: bool,
 }
 
 /// What happened to a stage.
@@ -169,9 +176,16 @@ impl Runner<'_> {
         let resume = sdir.exists();
         std::fs::create_dir_all(&sdir).map_err(io(&sdir))?;
         self.obs.stage(name, None, resume);
+        let start = std::time::Instant::now();
         body(&sdir, &mut *self.obs)?;
-        let text = serde_json::to_string_pretty(&StageMarker { stage: name.into(), hash: hash.into() })
-            .map_err(|e| PipelineError::Config(e.to_string()))?;
+        let marker_json = StageMarker {
+            stage: name.into(),
+            hash: hash.into(),
+            seconds: Some(start.elapsed().as_secs_f64()),
+            resumed: resume,
+        };
+        let text =
+            serde_json::to_string_pretty(&marker_json).map_err(|e| PipelineError::Config(e.to_string()))?;
         write_atomic(&marker, text.as_bytes())?;
         self.obs.stage(name, Some(Outcome::Ran), resume);
         Ok(Outcome::Ran)

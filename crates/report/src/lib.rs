@@ -122,6 +122,39 @@ fn bc_section(doc: &mut Doc, name: &str, run: &Path) -> Result<(), ReportError> 
     fit_section(doc, "BC", name, run, "")
 }
 
+/// The wall time of every finished stage of the pipeline in `dir` (`stage.json`'s `seconds`;
+/// `policies`: the BC stage names and `residual`), in the order the stages run.
+fn stage_times_section(doc: &mut Doc, dir: &Path, policies: &[String]) -> Result<(), ReportError> {
+    let mut stages = vec!["collect".to_string(), "phase".to_string()];
+    for n in policies {
+        let train = if n == "residual" { n.clone() } else { format!("bc_{n}") };
+        stages.extend([train, format!("eval_{n}")]);
+    }
+    let mut rows = String::new();
+    for st in &stages {
+        let marker = dir.join(st).join("stage.json");
+        if !marker.is_file() {
+            continue;
+        }
+        let v = read_json(&marker)?;
+        let time = match v["seconds"].as_f64() {
+            Some(t) if t >= 60.0 => format!("{:.1} min", t / 60.0),
+            Some(t) => format!("{t:.0} s"),
+            None => "not recorded".into(),
+        };
+        let resumed =
+            if v["resumed"].as_bool() == Some(true) { " (resumed: the last part only)" } else { "" };
+        let _ = writeln!(rows, "| `{st}` | {time}{resumed} |");
+    }
+    if !rows.is_empty() {
+        let _ = writeln!(
+            doc.md,
+            "Wall time of each stage on this machine:\n\n| stage | wall time |\n|---|---|\n{rows}"
+        );
+    }
+    Ok(())
+}
+
 /// Learning curve of the phase detector trained in `run`, with its validation accuracy.
 fn phase_detector_section(doc: &mut Doc, run: &Path) -> Result<(), ReportError> {
     let meta = run.join("detector.json");
@@ -392,7 +425,10 @@ pub fn write_report(dir: &Path, force: bool) -> Result<PathBuf, ReportError> {
             cfg["name"].as_str().unwrap_or("?"),
             cfg["label"].as_str().unwrap_or("")
         );
-        let env = wiresort_env::EnvConfig::for_sticks(sticks);
+        let env = match cfg["task"].as_str() {
+            Some("cables") => wiresort_env::EnvConfig::for_cables(sticks),
+            _ => wiresort_env::EnvConfig::for_sticks(sticks),
+        };
         plot::geometry_png(&doc.path("geometry.png")?, &env, 30)?;
         doc.image("geometry.png", "task geometry");
         let mut evals = Vec::new();
@@ -418,6 +454,7 @@ pub fn write_report(dir: &Path, force: bool) -> Result<PathBuf, ReportError> {
             phase_section(&mut doc, &demos)?;
         }
         let _ = writeln!(doc.md, "## Training\n");
+        stage_times_section(&mut doc, dir, &names)?;
         if dir.join("phase").join("detector.json").is_file() {
             phase_detector_section(&mut doc, &dir.join("phase"))?;
         }

@@ -4,6 +4,7 @@ use std::path::Path;
 use std::sync::Once;
 
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use crate::ReportError;
@@ -304,6 +305,9 @@ pub fn geometry_png(path: &Path, cfg: &wiresort_env::EnvConfig, samples: usize) 
             .build_cartesian_2d(-0.35f64..0.35f64, -0.35f64..0.35f64)
             .map_err(|e| e.to_string())?;
         chart.configure_mesh().x_desc("x (m)").y_desc("y (m)").draw().map_err(|e| e.to_string())?;
+        if cfg.task == wiresort_env::TaskKind::Cables {
+            return draw_wire_layouts(&mut chart, cfg, samples);
+        }
         for (i, (r, g)) in cfg.init_regions().iter().zip(cfg.goal_regions()).enumerate() {
             let c = color(i);
             chart
@@ -340,4 +344,46 @@ pub fn geometry_png(path: &Path, cfg: &wiresort_env::EnvConfig, samples: usize) 
     };
     draw().map_err(err(path))?;
     root.present().map_err(|e| err(path)(e.to_string()))
+}
+
+/// The wire task's geometry on `chart`: per wire, the planned centre lines (clamp to free end,
+/// before the settle) of `samples` resets, and its slot with the direction its end must point.
+fn draw_wire_layouts<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    cfg: &wiresort_env::EnvConfig,
+    samples: usize,
+) -> Result<(), String> {
+    let c = cfg.cable_task();
+    let n = cfg.sticks;
+    for s in 0..samples as u64 {
+        let layout = wiresort_env::cable_layout::sample_layout(cfg, s, 0).map_err(|e| e.to_string())?;
+        for (i, line) in layout.polylines.iter().enumerate() {
+            chart
+                .draw_series([PathElement::new(
+                    line.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>(),
+                    color(i).mix(0.35).stroke_width(1),
+                )])
+                .map_err(|e| e.to_string())?;
+        }
+    }
+    for i in 0..n {
+        let ([x, y], h) = (c.slot_xy(i, n), c.slot_heading(i, n));
+        let col = color(i);
+        chart
+            .draw_series([PathElement::new(
+                vec![(x - 0.03 * h.cos(), y - 0.03 * h.sin()), (x + 0.03 * h.cos(), y + 0.03 * h.sin())],
+                col.stroke_width(4),
+            )])
+            .map_err(|e| e.to_string())?
+            .label(format!("wire {i}: slot (thick) and {samples} sampled layouts"))
+            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], col.filled()));
+        chart.draw_series([Circle::new((x, y), 5, col.filled())]).map_err(|e| e.to_string())?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| e.to_string())?;
+    Ok(())
 }

@@ -27,7 +27,7 @@ fn a_pipeline_report_has_its_tables_and_plots() {
     wiresort_pipeline::run(&cfg, &d, tch::Device::Cpu, &mut Quiet).unwrap();
     let md = wiresort_report::write_report(&d, false).unwrap();
     let text = std::fs::read_to_string(&md).unwrap();
-    for p in ["| mlp |", "| dpfm |", "| residual |", "Wilson"] {
+    for p in ["| mlp |", "| dpfm |", "| residual |", "Wilson", "| `collect` | ", "| `eval_residual` | "] {
         assert!(text.contains(p), "report.md lacks {p}:\n{text}");
     }
     let expected = [
@@ -64,6 +64,21 @@ fn a_pipeline_with_a_phase_detector_reports_its_training() {
         assert!(text.contains(p), "report.md lacks {p}:\n{text}");
     }
     assert!(std::fs::metadata(d.join("fit_phase_loss.png")).unwrap().len() > 5_000);
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn the_wire_task_geometry_draws_its_layouts_and_slots() {
+    // Sticks and wires draw different pictures (start regions and goal bands against sampled wire
+    // layouts and the comb's slots): a wire pipeline's report must not show the stick geometry.
+    let d = std::env::temp_dir().join(format!("wiresort-geometry-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let (w, s) = (d.join("wires.png"), d.join("sticks.png"));
+    wiresort_report::plot::geometry_png(&w, &wiresort_env::EnvConfig::for_cables(2), 5).unwrap();
+    wiresort_report::plot::geometry_png(&s, &wiresort_env::EnvConfig::for_sticks(2), 5).unwrap();
+    let (wb, sb) = (std::fs::read(&w).unwrap(), std::fs::read(&s).unwrap());
+    assert_eq!(png_size(&wb), (700, 700));
+    assert!(wb.len() > 5_000 && wb != sb);
     std::fs::remove_dir_all(&d).ok();
 }
 
