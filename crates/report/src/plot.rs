@@ -381,6 +381,7 @@ fn draw_wire_layouts<'a, DB: DrawingBackend + 'a>(
     }
     chart
         .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
         .draw()
