@@ -16,13 +16,14 @@ pub struct ReportArgs {
     force: bool,
 }
 
-/// Writes a rollout trace (`trace.jsonl`) for an RL run that has none, so the report can plot it.
-fn ensure_trace(run: &Path, sticks: usize) -> Result<()> {
+/// Writes a rollout trace (`trace.jsonl`) for an RL run that has none, so the report can plot it
+/// (on the run's own task: sticks or wires, its object count).
+fn ensure_trace(run: &Path) -> Result<()> {
     let path = run.join("trace.jsonl");
     if path.is_file() || !wiresort_rl::is_rl_run(run) {
         return Ok(());
     }
-    let env = wiresort_env::EnvConfig::for_sticks(sticks);
+    let env = wiresort_rl::policy::run_task(run)?;
     let (steps, _) = wiresort_rl::trace::trace_rollout(run, &env, wiresort_eval::eval_seed(1000, 0))
         .with_context(|| format!("tracing a rollout of {}", run.display()))?;
     let text: String =
@@ -32,15 +33,8 @@ fn ensure_trace(run: &Path, sticks: usize) -> Result<()> {
 
 /// Writes the report of `dir` (tracing one rollout of each RL run first) and returns its path.
 pub fn write_report(dir: &Path, force: bool) -> Result<PathBuf> {
-    if wiresort_rl::is_rl_run(dir) {
-        let m = wiresort_rl::policy::load_meta(dir)?;
-        ensure_trace(dir, m.obs_layout.sticks())?;
-    }
-    let residual = dir.join("residual");
-    if wiresort_rl::is_rl_run(&residual) {
-        let m = wiresort_rl::policy::load_meta(&residual)?;
-        ensure_trace(&residual, m.obs_layout.sticks())?;
-    }
+    ensure_trace(dir)?;
+    ensure_trace(&dir.join("residual"))?;
     Ok(wiresort_report::write_report(dir, force)?)
 }
 
