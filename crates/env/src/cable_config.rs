@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 use wiresort_sim::cable::{CableSpec, WireMaterial};
-use wiresort_sim::cable_scene::CableScene;
+use wiresort_sim::cable_scene::{CableScene, Comb};
 use wiresort_sim::mjcf::TABLE_HALF;
 
 use crate::error::ConfigError;
@@ -68,6 +68,11 @@ pub struct CableTaskConfig {
     /// moment that springs it out when released (expert at N = 3, 30 episodes: parallel 50 %,
     /// 0.75: 70 %, 1: 87 %, 1.5: 70 %; docs/results.md).
     pub slot_fan: f64,
+    /// Whether the comb's teeth collide (`solid`) or are only drawn (`drawn`, the default,
+    /// left out of the JSON so the configs and datasets made before the option are unchanged):
+    /// solid teeth keep a seated end from being swept out of its slot by another wire's body.
+    #[serde(skip_serializing_if = "Comb::is_drawn")]
+    pub comb: Comb,
     /// Keypoints per wire in the observation (evenly spaced by arc length, the tip last).
     pub keypoints: usize,
     /// Range of each wire's total turn from clamp to tip at reset (rad, either sign).
@@ -98,6 +103,7 @@ impl Default for CableTaskConfig {
             slot_spacing: 0.05,
             slot_yaw: 0.0,
             slot_fan: 1.0,
+            comb: Comb::Drawn,
             keypoints: 8,
             turn: [1.0, 2.0],
             crossing_fraction: 0.6,
@@ -123,7 +129,13 @@ impl CableTaskConfig {
 
     /// The scene with `wires` wires.
     pub fn scene(&self, wires: usize) -> CableScene {
-        CableScene { wires, cable: self.cable(), clamp_xy: self.clamp_xy, exit_spacing: self.exit_spacing }
+        CableScene {
+            wires,
+            cable: self.cable(),
+            clamp_xy: self.clamp_xy,
+            exit_spacing: self.exit_spacing,
+            comb: self.comb,
+        }
     }
 
     /// World xy of slot `i` of `n`: `slot_spacing` apart along y (slot 0 on −y), at
@@ -141,6 +153,16 @@ impl CableTaskConfig {
         let [x, y] = self.slot_xy(i, n);
         let exit = self.scene(n).exit(i).offset;
         self.slot_yaw + self.slot_fan * (y - exit[1]).atan2(x - exit[0])
+    }
+
+    /// World xy of the middles of slot `i` of `n`'s two teeth (where [`Comb::Solid`] teeth
+    /// stand).
+    pub fn teeth_xy(&self, i: usize, n: usize) -> [[f64; 2]; 2] {
+        let [x, y] = self.slot_xy(i, n);
+        let (s, c) = self.slot_heading(i, n).sin_cos();
+        let back = wiresort_sim::cable_scene::TOOTH_BACK;
+        let side = wiresort_sim::cable_scene::tooth_offset(self.material.radius);
+        [1.0, -1.0].map(|k| [x - back * c - k * side * s, y - back * s + k * side * c])
     }
 
     /// Checks every value for `wires` wires; the error names the field (prefixed `cables.`).

@@ -9,7 +9,7 @@
 //! (`cables.crossing_fraction`) of the resets must have a crossing and the rest none
 //! (rejection sampling). Layouts keep every wire on the table, every tip at least 6 cm from its
 //! slot and every grasp point (2 cm from a tip) clear of the other wires, so the fingers can
-//! close on one wire alone.
+//! close on one wire alone, and every wire clear of solid comb teeth (`cables.comb`).
 
 use wiresort_sim::rotation::yaw_quat;
 use wiresort_sim::{HOME_QPOS, Pose};
@@ -32,6 +32,10 @@ pub const SETTLED_GRASP_CLEARANCE: f64 = 0.015;
 pub const SETTLE_ATTEMPTS: usize = 20;
 /// Smallest distance of a tip from its slot at reset (m).
 pub const MIN_SLOT_DISTANCE: f64 = 0.06;
+
+/// Gap a reset layout keeps between every wire and a solid comb tooth (m), beyond the tooth's
+/// half-length and the wire's radius.
+const TOOTH_MARGIN: f64 = 0.005;
 
 /// Everything a wire reset sets before the layout settles.
 #[derive(Debug, Clone, PartialEq)]
@@ -211,8 +215,14 @@ pub fn sample_layout(config: &EnvConfig, seed: u64, attempt: u64) -> Result<Cabl
             let g = grasp_point(&lines[i], c.length);
             (0..n).filter(|&j| j != i).all(|j| distance_to(g, &lines[j]) >= GRASP_CLEARANCE)
         });
+        let off_teeth = c.comb.is_drawn() || {
+            let keep_out = wiresort_sim::cable_scene::TOOTH_HALF_LENGTH + r + TOOTH_MARGIN;
+            (0..n)
+                .flat_map(|i| c.teeth_xy(i, n))
+                .all(|t| lines.iter().all(|l| distance_to([t[0], t[1], 0.0], l) >= keep_out))
+        };
         let crossed = (0..n).any(|i| (i + 1..n).any(|j| !crossings(&lines[i], &lines[j]).is_empty()));
-        if !(on_table && far_from_slots && clear && crossed == want_crossing) {
+        if !(on_table && far_from_slots && off_teeth && clear && crossed == want_crossing) {
             continue;
         }
         let Some(heights) = bridge_heights(&lines, &layers, seg, 2.0 * r + 0.0005) else { continue };
@@ -284,6 +294,34 @@ mod tests {
             assert!((s0 - s1).abs() >= 2.0 * r, "seed {s}: heights {s0} and {s1}");
         }
         assert!((16..=34).contains(&crossed), "{crossed} of 40 resets cross");
+    }
+
+    #[test]
+    fn layouts_keep_every_wire_off_solid_comb_teeth() {
+        let cfg = EnvConfig::for_cables(3);
+        let c = cfg.cable_task();
+        assert_eq!(c.comb, wiresort_sim::cable_scene::Comb::Solid);
+        let keep_out = wiresort_sim::cable_scene::TOOTH_HALF_LENGTH + c.material.radius + TOOTH_MARGIN;
+        for s in 0..20 {
+            let l = sample_layout(&cfg, s, 0).unwrap();
+            for t in (0..3).flat_map(|i| c.teeth_xy(i, 3)) {
+                for line in &l.polylines {
+                    assert!(
+                        distance_to([t[0], t[1], 0.0], line) >= keep_out,
+                        "seed {s}: a wire over a tooth"
+                    );
+                }
+            }
+        }
+        // The teeth stand either side of the slot's axis, behind the end's place.
+        let [x, y] = c.slot_xy(0, 3);
+        let [a, b] = c.teeth_xy(0, 3);
+        let mid = [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0];
+        let back = ((mid[0] - x).powi(2) + (mid[1] - y).powi(2)).sqrt();
+        assert!((back - wiresort_sim::cable_scene::TOOTH_BACK).abs() < 1e-12, "{back}");
+        assert!(mid[0] < x, "behind the end, towards the clamp");
+        let gap = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+        assert!((gap - 2.0 * wiresort_sim::cable_scene::tooth_offset(c.material.radius)).abs() < 1e-12);
     }
 
     /// Height of `line` at arc length `s`.

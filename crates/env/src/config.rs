@@ -6,6 +6,7 @@ use wiresort_sim::mjcf::{MAX_STICKS, STICK_LENGTH, TABLE_HALF};
 
 use crate::cable_config::{CableTaskConfig, TaskKind};
 use crate::error::ConfigError;
+use wiresort_sim::cable_scene::Comb;
 
 /// Reward mode.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -201,6 +202,14 @@ impl EnvConfig {
         100 + 150 * wires
     }
 
+    /// The comb of the wire task for `wires` wires: drawn teeth for one or two (the datasets and
+    /// results made before solid teeth keep their bytes), solid from three on, where placing a
+    /// wire swept the ones already seated out of their slots (expert at N = 3: 74 → 94 %,
+    /// docs/results.md).
+    pub fn cable_comb(wires: usize) -> Comb {
+        if wires >= 3 { Comb::Solid } else { Comb::Drawn }
+    }
+
     /// The task a policy trained on observations laid out as `layout` was trained on, for
     /// checkpoints written before they stored their task: the default sticks or wires config
     /// with the layout's object count.
@@ -214,7 +223,7 @@ impl EnvConfig {
             task: TaskKind::Cables,
             sticks: wires,
             horizon: Self::cable_horizon(wires),
-            cables: Some(CableTaskConfig::default()),
+            cables: Some(CableTaskConfig { comb: Self::cable_comb(wires), ..CableTaskConfig::default() }),
             ..Self::default()
         }
     }
@@ -306,13 +315,17 @@ impl EnvConfig {
         let v: serde_json::Value =
             serde_json::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
         let (has_horizon, has_clearance) = (v.get("horizon").is_some(), v.get("goal_clearance").is_some());
+        let has_comb = v.get("cables").and_then(|c| c.get("comb")).is_some();
         let mut c: Self = serde_json::from_value(v).map_err(|e| ConfigError::Parse(e.to_string()))?;
-        // Left out, the horizon and the goal clearance are the task's defaults for its N.
+        // Left out, the horizon, the goal clearance and the comb are the task's defaults for its N.
         if !has_horizon {
             c.horizon = Self::default_horizon(c.task, c.sticks);
         }
         if !has_clearance && c.task == TaskKind::Sticks {
             c.goal_clearance = Self::stick_goal_clearance(c.sticks);
+        }
+        if !has_comb && c.task == TaskKind::Cables && !Self::cable_comb(c.sticks).is_drawn() {
+            c.cables.get_or_insert_with(CableTaskConfig::default).comb = Self::cable_comb(c.sticks);
         }
         c.validate()?;
         Ok(c)
@@ -427,6 +440,15 @@ mod tests {
         assert_eq!(EnvConfig::from_json(r#"{"sticks": 3}"#).unwrap().goal_clearance, 0.02);
         let resolved = serde_json::to_value(EnvConfig::for_sticks(2)).unwrap();
         assert!(resolved.get("goal_clearance").is_none(), "N ≤ 2 configs serialise as before");
+        let comb = |c: EnvConfig| c.cable_task().comb;
+        assert_eq!(comb(EnvConfig::for_cables(2)), Comb::Drawn, "N ≤ 2 keep the drawn comb");
+        assert_eq!(comb(EnvConfig::for_cables(3)), Comb::Solid);
+        assert_eq!(comb(EnvConfig::from_json(r#"{"task": "cables", "wires": 3}"#).unwrap()), Comb::Solid);
+        let given = r#"{"task": "cables", "wires": 3, "cables": {"comb": "drawn"}}"#;
+        assert_eq!(comb(EnvConfig::from_json(given).unwrap()), Comb::Drawn, "a given comb is kept");
+        let wires2 =
+            serde_json::to_value(EnvConfig::from_json(r#"{"task": "cables", "wires": 2}"#).unwrap()).unwrap();
+        assert!(wires2.pointer("/cables/comb").is_none(), "N ≤ 2 wire configs serialise as before");
         for n in 1..=MAX_STICKS {
             assert!(EnvConfig::stick_horizon(n + 1) >= EnvConfig::stick_horizon(n));
         }

@@ -29,3 +29,4 @@ pub use error::{ConfigError, EnvError};
 pub use obs::{ACTION_DIM, ObjectBlocks, ObsField, ObsLayout};
 pub use rng::Rng;
 pub use vec_env::{VecEnv, VecStep, episode_seed};
+pub use wiresort_sim::cable_scene::Comb;

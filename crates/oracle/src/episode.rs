@@ -1,5 +1,6 @@
 //! Running the expert for one episode and recording everything a dataset stores.
 
+use wiresort_env::Comb;
 use wiresort_env::cable_task::on_top_pairs;
 use wiresort_env::{Action, WireSortEnv};
 
@@ -83,11 +84,19 @@ impl Episode {
     }
 }
 
-/// The order the expert follows from the state `env` was just reset to: `planned`, repaired so
-/// that a wire lying on another where they cross is moved first (pulling the lower one would
-/// drag it); sticks keep the plan.
+/// The order the expert follows from the state `env` was just reset to: `planned`, repaired
+/// where wires cross. Over a drawn comb a wire lying on another is moved first (pulling the lower
+/// one would drag it, and nothing holds a seated end). Over a solid comb the lower one is moved
+/// first: dragging the unseated ones on top of it does no harm, its teeth hold it once seated,
+/// and the wires laid after it pass over it instead of sweeping under it (N = 3, 30 episodes:
+/// top first 70 %, lower first 97 %; docs/results.md). Sticks keep the plan.
 pub fn episode_order(planned: &[usize], env: &WireSortEnv) -> Vec<usize> {
-    physical_order(planned, &on_top_pairs(&env.wires()))
+    let on_top = on_top_pairs(&env.wires());
+    let before = match env.config().cable_task().comb {
+        Comb::Drawn => on_top,
+        Comb::Solid => on_top.into_iter().map(|(upper, lower)| (lower, upper)).collect(),
+    };
+    physical_order(planned, &before)
 }
 
 /// The order closest to `planned` in which every `(a, b)` of `before` has `a` ahead of `b`: at

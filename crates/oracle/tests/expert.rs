@@ -136,3 +136,36 @@ fn with_three_sticks_the_grasp_slides_clear_of_a_neighbour() {
     let agree = e.tracker_agreement(&env, &oracle, Some(e.order.clone())).unwrap();
     assert!(agree > 0.99, "tracker agreement {agree}");
 }
+
+#[test]
+fn over_a_solid_comb_the_lower_of_two_crossing_wires_is_moved_first() {
+    use wiresort_env::Comb;
+    use wiresort_env::cable_task::on_top_pairs;
+    use wiresort_oracle::episode::episode_order;
+    let keeps = |order: &[usize], before: &[(usize, usize)]| {
+        let at = |o: usize| order.iter().position(|&x| x == o).unwrap();
+        before.iter().all(|&(a, b)| at(a) < at(b))
+    };
+    for comb in [Comb::Drawn, Comb::Solid] {
+        let mut cfg = EnvConfig::for_cables(3);
+        cfg.cables.as_mut().unwrap().comb = comb;
+        let mut env = WireSortEnv::new(cfg).unwrap();
+        let mut checked = 0;
+        for seed in 0..8 {
+            env.reset(seed).unwrap();
+            let on_top = on_top_pairs(&env.wires());
+            let before: Vec<_> = match comb {
+                Comb::Drawn => on_top,
+                Comb::Solid => on_top.iter().map(|&(upper, lower)| (lower, upper)).collect(),
+            };
+            // Only layouts whose crossings allow some order (braids over and under do not).
+            if before.is_empty() || !wiresort_oracle::permutations(3).iter().any(|p| keeps(p, &before)) {
+                continue;
+            }
+            let order = episode_order(&[0, 1, 2], &env);
+            assert!(keeps(&order, &before), "{comb:?}, seed {seed}: order {order:?}, crossings {before:?}");
+            checked += 1;
+        }
+        assert!(checked >= 2, "{comb:?}: only {checked} crossed layouts");
+    }
+}

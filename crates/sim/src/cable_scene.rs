@@ -4,8 +4,11 @@
 //! Wire `i` is the composite `wire{i}_` (see [`crate::cable`]); the clamp is one static box whose
 //! wires leave it along +x at table height, `exit_spacing` apart, wire 0 on the −y side. Slot `i`
 //! is the mocap marker `goal{i}` (as the stick goals): two visual comb teeth either side of the
-//! place where the free end should lie, pointing the way the end should point. The comb is drawn,
-//! not simulated: its teeth do not collide (the wire is laid into the slot from above).
+//! place where the free end should lie, pointing the way the end should point. With
+//! [`Comb::Drawn`] the comb is drawn, not simulated: its teeth do not collide (the wire is laid
+//! into the slot from above). With [`Comb::Solid`] every slot has a pair of colliding teeth
+//! [`TOOTH_BACK`] behind the end's place (clear of the fingers, which hold the wire
+//! `GRASP_FROM_TIP` = 2 cm behind it): a seated wire cannot be swept sideways out of its slot.
 
 use std::fmt::Write;
 
@@ -21,6 +24,44 @@ pub fn wire_prefix(i: usize) -> String {
     format!("wire{i}_")
 }
 
+/// How the comb's teeth are simulated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Comb {
+    /// Visual teeth only: nothing holds a laid end but friction.
+    #[default]
+    Drawn,
+    /// Colliding teeth either side of each slot, [`TOOTH_BACK`] behind the end's place.
+    Solid,
+}
+
+impl Comb {
+    /// Whether this is the default (configs leave it out of their JSON).
+    pub fn is_drawn(&self) -> bool {
+        *self == Comb::Drawn
+    }
+}
+
+/// How far behind the end's place (along the slot, towards the clamp) the solid teeth's
+/// middles lie (m): the finger boxes reach 1.05 cm either side of the grasp point, 2 cm behind
+/// the end, so teeth 2 cm long around 5 cm behind it leave 9.5 mm between fingers and teeth.
+pub const TOOTH_BACK: f64 = 0.05;
+/// Half-length of a solid tooth along the slot (m).
+pub const TOOTH_HALF_LENGTH: f64 = 0.01;
+/// Half-height of a solid tooth (m): 2 cm tall, standing on the table (1 cm teeth gave the
+/// same expert success at N = 3).
+pub const TOOTH_HALF_HEIGHT: f64 = 0.01;
+/// Half-thickness of a solid tooth across the slot (m).
+pub const TOOTH_HALF_WIDTH: f64 = 0.002;
+/// Free play of a seated wire either side between the solid teeth (m).
+pub const TOOTH_PLAY: f64 = 0.005;
+
+/// Offset across the slot (m) of a solid tooth's middle from the slot's axis, for wires of
+/// radius `r`.
+pub fn tooth_offset(r: f64) -> f64 {
+    r + TOOTH_PLAY + TOOTH_HALF_WIDTH
+}
+
 /// What varies between wire scenes.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CableScene {
@@ -32,6 +73,8 @@ pub struct CableScene {
     pub clamp_xy: [f64; 2],
     /// Distance between neighbouring wires at the clamp (m).
     pub exit_spacing: f64,
+    /// Drawn or colliding comb teeth.
+    pub comb: Comb,
 }
 
 impl CableScene {
@@ -63,20 +106,18 @@ impl CableScene {
                 "\n    {}",
                 self.cable.composite_xml(&wire_prefix(i), self.exit(i), [cr, cg, cb, 1.0])
             );
-            // The slot: teeth 3 cm long either side of the end's place, the end marked by a dot.
-            let gap = r + 0.006;
+            // The slot: the end's place marked by a dot, and its teeth.
             let _ = write!(
                 b,
                 r#"
-    <body name="{goal}" mocap="true" pos="0 {park} {z}">
-      <geom type="box" size="0.015 0.002 0.004" pos="-0.01 {gap} 0" contype="0" conaffinity="0" group="2" rgba="0.3 0.3 0.3 0.6"/>
-      <geom type="box" size="0.015 0.002 0.004" pos="-0.01 -{gap} 0" contype="0" conaffinity="0" group="2" rgba="0.3 0.3 0.3 0.6"/>
+    <body name="{goal}" mocap="true" pos="0 {park} {z}">{teeth}
       <geom type="sphere" size="{dot}" contype="0" conaffinity="0" group="2" rgba="{cr} {cg} {cb} 0.4"/>
     </body>"#,
                 goal = mjcf::goal_body(i),
                 park = -1.0 - 0.05 * i as f64,
                 z = TABLE_TOP_Z + r,
                 dot = 2.0 * r,
+                teeth = self.teeth_xml(),
             );
         }
         mjcf::compose(
@@ -84,6 +125,33 @@ impl CableScene {
             &b,
             &format!("<extension><plugin plugin=\"{CABLE_PLUGIN}\"/></extension>"),
         )
+    }
+
+    /// The two teeth of one slot, in the slot's frame (x along the slot, origin at the end's
+    /// place, at the wire's resting height).
+    fn teeth_xml(&self) -> String {
+        let r = self.cable.material.radius;
+        let mut b = String::new();
+        for side in [1.0, -1.0] {
+            let _ = match self.comb {
+                // Drawn: 3 cm long either side of the end's place.
+                Comb::Drawn => write!(
+                    b,
+                    r#"
+      <geom type="box" size="0.015 0.002 0.004" pos="-0.01 {y} 0" contype="0" conaffinity="0" group="2" rgba="0.3 0.3 0.3 0.6"/>"#,
+                    y = side * (r + 0.006),
+                ),
+                Comb::Solid => write!(
+                    b,
+                    r#"
+      <geom type="box" size="{TOOTH_HALF_LENGTH} {TOOTH_HALF_WIDTH} {TOOTH_HALF_HEIGHT}" pos="{x} {y} {z}" friction="0.5 0.005 0.0001" rgba="0.3 0.3 0.3 1"/>"#,
+                    x = -TOOTH_BACK,
+                    y = side * tooth_offset(r),
+                    z = TOOTH_HALF_HEIGHT - r,
+                ),
+            };
+        }
+        b
     }
 
     /// Loads the cable plugin and compiles the scene.
