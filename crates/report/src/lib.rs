@@ -61,8 +61,12 @@ fn num(v: &Value, k: &str) -> f64 {
     v[k].as_f64().unwrap_or(f64::NAN)
 }
 
-/// The study's success rate for a policy of a pipeline, where it reported one.
-pub fn study_reference(sticks: usize, policy: &str) -> Option<f64> {
+/// The study's success rate for a policy of a pipeline on `task`, where it reported one (the
+/// study had sticks only: none for wires).
+pub fn study_reference(task: wiresort_env::TaskKind, sticks: usize, policy: &str) -> Option<f64> {
+    if !task.is_sticks() {
+        return None;
+    }
     match (sticks, policy) {
         (1, "mlp") => Some(0.94),
         (1, "dpfm") => Some(0.82),
@@ -339,7 +343,13 @@ fn read_eval(name: &str, path: &Path) -> Result<Evaluated, ReportError> {
     })
 }
 
-fn eval_section(doc: &mut Doc, sticks: usize, evals: &[Evaluated]) -> Result<(), ReportError> {
+/// The evaluation table and bar chart; `reference` is the task and object count whose study
+/// numbers are shown beside (none where it is `None`).
+fn eval_section(
+    doc: &mut Doc,
+    reference: Option<(wiresort_env::TaskKind, usize)>,
+    evals: &[Evaluated],
+) -> Result<(), ReportError> {
     let _ = writeln!(
         doc.md,
         "## Evaluation\n\n| policy | success (95 % Wilson interval) | episodes | mean return | study |\n|---|---|---|---|---|"
@@ -348,7 +358,7 @@ fn eval_section(doc: &mut Doc, sticks: usize, evals: &[Evaluated]) -> Result<(),
     for e in evals {
         let (lo, hi) = stats::wilson(e.successes, e.episodes);
         let p = e.successes as f64 / e.episodes.max(1) as f64;
-        let study = study_reference(sticks, &e.name);
+        let study = reference.and_then(|(task, sticks)| study_reference(task, sticks, &e.name));
         let _ = writeln!(
             doc.md,
             "| {} | {:.1} % ({:.1}–{:.1} %) | {} | {:.1} | {} |",
@@ -446,7 +456,7 @@ pub fn write_report(dir: &Path, force: bool) -> Result<PathBuf, ReportError> {
             }
         }
         if !evals.is_empty() {
-            eval_section(&mut doc, sticks, &evals)?;
+            eval_section(&mut doc, Some((env.task, sticks)), &evals)?;
         }
         rollout_section(&mut doc, dir)?;
         let demos = dir.join("collect").join("demos.h5");
@@ -523,7 +533,7 @@ fn add_run_evals(doc: &mut Doc, dir: &Path) -> Result<(), ReportError> {
         evals.push(read_eval(&stem, f)?);
     }
     if !evals.is_empty() {
-        eval_section(doc, 0, &evals)?;
+        eval_section(doc, None, &evals)?;
     }
     Ok(())
 }

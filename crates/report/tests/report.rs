@@ -82,6 +82,15 @@ fn the_wire_task_geometry_draws_its_layouts_and_slots() {
     std::fs::remove_dir_all(&d).ok();
 }
 
+#[test]
+fn the_study_numbers_stand_beside_stick_policies_only() {
+    use wiresort_env::TaskKind;
+    assert_eq!(wiresort_report::study_reference(TaskKind::Sticks, 2, "dpfm"), Some(0.60));
+    assert_eq!(wiresort_report::study_reference(TaskKind::Sticks, 3, "dpfm"), None);
+    // The study had no wire task: a wire pipeline's table shows no study column values.
+    assert_eq!(wiresort_report::study_reference(TaskKind::Cables, 2, "dpfm"), None);
+}
+
 fn eval_file(path: &std::path::Path, k: usize, n: usize) {
     let per: Vec<_> = (0..n)
         .map(|i| serde_json::json!({"seed": i, "success": i < k, "ret": 1.0, "length": 100, "final_phase": null}))
