@@ -191,6 +191,13 @@ pub fn sample_layout(config: &EnvConfig, seed: u64, attempt: u64) -> Result<Cabl
     let r = c.material.radius;
     let limit = wiresort_sim::mjcf::TABLE_HALF - 0.02;
     let seg = c.segment_length();
+    // Where solid comb teeth stand (none for a drawn comb), and how far every wire keeps from them.
+    let teeth: Vec<Point> = if c.comb.is_drawn() {
+        Vec::new()
+    } else {
+        (0..n).flat_map(|i| c.teeth_xy(i, n)).map(|[x, y]| [x, y, 0.0]).collect()
+    };
+    let tooth_keep_out = wiresort_sim::cable_scene::TOOTH_HALF_LENGTH + r + TOOTH_MARGIN;
     for _ in 0..MAX_TRIES {
         let mut yaws = Vec::with_capacity(n);
         let mut lines = Vec::with_capacity(n);
@@ -215,12 +222,7 @@ pub fn sample_layout(config: &EnvConfig, seed: u64, attempt: u64) -> Result<Cabl
             let g = grasp_point(&lines[i], c.length);
             (0..n).filter(|&j| j != i).all(|j| distance_to(g, &lines[j]) >= GRASP_CLEARANCE)
         });
-        let off_teeth = c.comb.is_drawn() || {
-            let keep_out = wiresort_sim::cable_scene::TOOTH_HALF_LENGTH + r + TOOTH_MARGIN;
-            (0..n)
-                .flat_map(|i| c.teeth_xy(i, n))
-                .all(|t| lines.iter().all(|l| distance_to([t[0], t[1], 0.0], l) >= keep_out))
-        };
+        let off_teeth = teeth.iter().all(|&t| lines.iter().all(|l| distance_to(t, l) >= tooth_keep_out));
         let crossed = (0..n).any(|i| (i + 1..n).any(|j| !crossings(&lines[i], &lines[j]).is_empty()));
         if !(on_table && far_from_slots && off_teeth && clear && crossed == want_crossing) {
             continue;

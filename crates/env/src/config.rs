@@ -204,7 +204,7 @@ impl EnvConfig {
 
     /// The comb of the wire task for `wires` wires: drawn teeth for one or two (the datasets and
     /// results made before solid teeth keep their bytes), solid from three on, where placing a
-    /// wire swept the ones already seated out of their slots (expert at N = 3: 74 → 94 %,
+    /// wire swept the ones already seated out of their slots (expert at N = 3: 74 → 90 %,
     /// docs/results.md).
     pub fn cable_comb(wires: usize) -> Comb {
         if wires >= 3 { Comb::Solid } else { Comb::Drawn }
