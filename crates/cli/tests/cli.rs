@@ -431,8 +431,8 @@ fn an_object_set_policy_trains_on_two_counts_and_evaluates_at_a_third() {
     let train = ["train", "bc", "--dataset", one, "--also-dataset", two, "--epochs", "1", "--threads", "1"];
     let o = wiresort(&[&train[..], &["--out", flat]].concat());
     assert!(
-        String::from_utf8_lossy(&o.stderr).contains("only an object-set MLP"),
-        "a flat MLP takes one dataset"
+        String::from_utf8_lossy(&o.stderr).contains("hold different tasks"),
+        "a flat MLP takes datasets of one task only"
     );
     let o = wiresort(&[&train[..], &["--out", set, "--object-set"]].concat());
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

@@ -8,7 +8,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor, nn, nn::Module};
 use wiresort_dataset::DemoFile;
-use wiresort_env::Rng;
+use wiresort_env::{EnvConfig, Rng};
 
 use crate::checkpoint::{self, CheckpointMeta, ModelConfig};
 use crate::chunks::{chunk_tensor, mask_tensor, split_chunk_targets};
@@ -59,6 +59,30 @@ struct Group {
     masks: Option<(Tensor, Tensor)>,
     /// Observation-noise augmentation: the observation columns.
     obs_cols: usize,
+}
+
+impl Group {
+    /// The groups' samples as one group, in order (they share D'; `groups` is not empty).
+    fn concat(mut groups: Vec<Group>) -> Group {
+        if groups.len() == 1 {
+            return groups.remove(0);
+        }
+        let cat = |f: &dyn Fn(&Group) -> &Tensor| Tensor::cat(&groups.iter().map(f).collect::<Vec<_>>(), 0);
+        let masks = groups.iter().all(|g| g.masks.is_some()).then(|| {
+            (
+                cat(&|g| &g.masks.as_ref().expect("all masked").0),
+                cat(&|g| &g.masks.as_ref().expect("all masked").1),
+            )
+        });
+        Group {
+            x: cat(&|g| &g.x),
+            y: cat(&|g| &g.y),
+            xv: cat(&|g| &g.xv),
+            yv: cat(&|g| &g.yv),
+            masks,
+            obs_cols: groups[0].obs_cols,
+        }
+    }
 }
 
 /// MLP-BC as an [`Objective`] over the groups' training samples, indexed group after group.
@@ -212,14 +236,22 @@ fn check_datasets(files: &[DemoFile], cfg: &BcConfig) -> Result<(), PolicyError>
     let Some((first, rest)) = files.split_first() else {
         return Err(PolicyError::Invalid("no dataset to train on".into()));
     };
-    if rest.is_empty() {
+    if !cfg.mlp.object_set {
+        // A flat network: further demos of the very same task (another collection seed or noise
+        // level), as if they were one dataset.
+        let task = |f: &DemoFile| EnvConfig { seed: 0, ..f.meta().env_config.clone() };
+        for f in rest {
+            if task(f) != task(first) || f.meta().obs_layout != first.meta().obs_layout {
+                return Err(PolicyError::Invalid(format!(
+                    "{} and {} hold different tasks (env_config or obs_layout differ, collection seeds \
+                     aside): a flat policy trains on several datasets of one task; an object-set policy \
+                     (--object-set) on several object counts",
+                    first.path().display(),
+                    f.path().display()
+                )));
+            }
+        }
         return Ok(());
-    }
-    if !cfg.mlp.object_set || cfg.mlp.object_encoder.is_none() || cfg.condition != Condition::Obs {
-        return Err(PolicyError::Invalid(format!(
-            "{} datasets given: only an object-set MLP (--object-set, `obs` conditioning) trains on several",
-            files.len()
-        )));
     }
     let shape = |f: &DemoFile| {
         let m = f.meta();
@@ -238,8 +270,9 @@ fn check_datasets(files: &[DemoFile], cfg: &BcConfig) -> Result<(), PolicyError>
     Ok(())
 }
 
-/// [`train_bc`] on several datasets (an object-set policy over several object counts; the
-/// checkpoint records the first dataset's task and layout).
+/// [`train_bc`] on several datasets: demos of one task collected apart (a flat policy), or an
+/// object-set policy over several object counts. The checkpoint records the first dataset's task
+/// and layout, and the others in `also_datasets`.
 pub fn train_bc_on(
     datasets: &[&Path],
     run_dir: &Path,
@@ -283,7 +316,16 @@ pub fn train_bc_on(
         let norm = Normalizer::fit_set(cfg.norm, &inputs, blocks.start, blocks.size);
         (norm, cfg.context.fit(cfg.condition, splits[0].0.view(), cfg.norm, blocks.count)?.1)
     } else {
-        cfg.context.fit(cfg.condition, splits[0].0.view(), cfg.norm, f.meta().env_config.sticks)?
+        // One normaliser over every dataset's training inputs (they share the layout).
+        let sticks = f.meta().env_config.sticks;
+        if let [(x, ..)] = &splits[..] {
+            cfg.context.fit(cfg.condition, x.view(), cfg.norm, sticks)?
+        } else {
+            let inputs: Vec<_> = splits.iter().map(|s| s.0.view()).collect();
+            let x = ndarray::concatenate(ndarray::Axis(0), &inputs)
+                .map_err(|e| PolicyError::Invalid(e.to_string()))?;
+            cfg.context.fit(cfg.condition, x.view(), cfg.norm, sticks)?
+        }
     };
     let actions: Vec<_> = splits.iter().map(|s| s.1.view()).collect();
     let yt =
@@ -343,6 +385,10 @@ pub fn train_bc_on(
             masks: m.zip(m_v),
             obs_cols: file.meta().obs_layout.dim(),
         });
+    }
+    if !cfg.mlp.object_set {
+        // Datasets of one task are one set of samples (and take the one-group path below).
+        groups = vec![Group::concat(groups)];
     }
     let mut obj = BcObjective { groups, vs, net, context, obs_noise: cfg.obs_noise, ema, meta };
     let mut config = serde_json::to_value(cfg).map_err(|e| PolicyError::Invalid(e.to_string()))?;

@@ -204,6 +204,55 @@ fn context_options_reach_the_checkpoint_and_change_training() {
 }
 
 #[test]
+fn a_flat_policy_trains_on_two_collections_of_one_task_as_one_set() {
+    let d = dir("two-collections");
+    let (d1, d2) = (d.join("one"), d.join("two"));
+    std::fs::create_dir_all(&d1).unwrap();
+    std::fs::create_dir_all(&d2).unwrap();
+    let (a, b) = (common::dataset_seeded(&d1, 1, 2, 2), common::dataset_seeded(&d2, 1, 2, 3));
+    let mut cfg = quick(Condition::ObsPhase);
+    cfg.mlp.chunk = Some("h4_e2".parse().unwrap());
+    let run = |sets: &[&Path], out: &str| {
+        let r = wiresort_policy::train_bc_on(sets, &d.join(out), &cfg, Device::Cpu, false, &mut |_| {
+            ControlFlow::Continue(())
+        })
+        .unwrap();
+        (r.steps, MlpPolicy::load(&d.join(out), Device::Cpu).unwrap())
+    };
+    let (steps, both) = run(&[&a, &b], "both");
+    let ((steps_a, first), (steps_b, second)) = (run(&[&a], "a"), run(&[&b], "b"));
+    // Every sample of both is trained on: the epochs take as many batches as the two together
+    // (within one partial batch per epoch each).
+    assert!(
+        steps >= steps_a.max(steps_b) && steps + 2 * cfg.train.epochs >= steps_a + steps_b,
+        "{steps} {steps_a} {steps_b}"
+    );
+    let meta = both.meta();
+    assert_eq!(meta.also_datasets.len(), 1);
+    assert!(meta.also_datasets[0].0.ends_with("two/demos.h5"), "{:?}", meta.also_datasets);
+    // One normaliser over both collections: its mean lies between the two collections' own.
+    let (m, ma, mb) =
+        (&meta.input_norm.shift, &first.meta().input_norm.shift, &second.meta().input_norm.shift);
+    let between = (0..ma.len()).filter(|&i| ma[i] != mb[i]).all(|i| {
+        let (lo, hi) = (ma[i].min(mb[i]), ma[i].max(mb[i]));
+        m[i] >= lo - 1e-5 && m[i] <= hi + 1e-5
+    });
+    assert!(between && m != ma && m != mb, "the normaliser is fitted on both collections");
+    // A collection of another object count is refused, naming both files.
+    let d3 = d.join("three");
+    std::fs::create_dir_all(&d3).unwrap();
+    let other = common::dataset_seeded(&d3, 2, 1, 2);
+    let e =
+        wiresort_policy::train_bc_on(&[&a, &other], &d.join("mixed"), &cfg, Device::Cpu, false, &mut |_| {
+            ControlFlow::Continue(())
+        })
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("one/demos.h5") && e.contains("three/demos.h5"), "{e}");
+    std::fs::remove_dir_all(d).ok();
+}
+
+#[test]
 fn an_object_set_policy_trains_on_two_counts_and_acts_at_a_third() {
     let d = dir("object-set");
     let (d1, d2) = (d.join("one"), d.join("two"));
@@ -212,7 +261,7 @@ fn an_object_set_policy_trains_on_two_counts_and_acts_at_a_third() {
     let (one, two) = (dataset(&d1, 1, 2), dataset(&d2, 2, 2));
     let mut cfg = quick(Condition::Obs);
     cfg.mlp.object_encoder = Some(vec![16]);
-    // A flat MLP refuses a second dataset, and an object set needs its encoder.
+    // A flat MLP refuses a dataset of another object count, and an object set needs its encoder.
     let flat = wiresort_policy::train_bc_on(
         &[&one, &two],
         &d.join("flat"),
@@ -221,7 +270,8 @@ fn an_object_set_policy_trains_on_two_counts_and_acts_at_a_third() {
         false,
         &mut |_| ControlFlow::Continue(()),
     );
-    assert!(flat.unwrap_err().to_string().contains("object-set"));
+    let e = flat.unwrap_err().to_string();
+    assert!(e.contains("different tasks") && e.contains("two/demos.h5"), "{e}");
     let no_encoder =
         BcConfig { mlp: MlpConfig { object_set: true, ..MlpConfig::default() }, ..quick(Condition::Obs) };
     assert!(train(&one, &d.join("bare"), &no_encoder).is_err());

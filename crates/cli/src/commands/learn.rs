@@ -345,9 +345,10 @@ pub struct TrainBcArgs {
     /// `--object-encoder` (default 64,64 with this flag) and `obs` conditioning.
     #[arg(long)]
     object_set: bool,
-    /// A further dataset of the same task with another object count, trained on together with
-    /// --dataset (repeatable; `--object-set` only). Each minibatch's samples of one dataset go
-    /// through the network together.
+    /// A further dataset trained on together with --dataset (repeatable): more demos of the same
+    /// task (another collection seed: N = 3 random went from 81 to 90 % with twice the demos), or,
+    /// with `--object-set`, the same task at another object count (each minibatch's samples of
+    /// one dataset go through the network together).
     #[arg(long, value_name = "FILE")]
     also_dataset: Vec<PathBuf>,
     /// Observation-noise augmentation: std of Gaussian noise added to every training batch's

@@ -15,13 +15,18 @@ pub fn dir(name: &str) -> PathBuf {
 
 /// `demos` fixed-order expert demos with `sticks` sticks in `d/demos.h5`.
 pub fn dataset(d: &Path, sticks: usize, demos: usize) -> PathBuf {
+    dataset_seeded(d, sticks, demos, 2)
+}
+
+/// `d/demos.h5`: `demos` expert demos of the fixed-order stick task, collected with `seed`.
+pub fn dataset_seeded(d: &Path, sticks: usize, demos: usize, seed: u64) -> PathBuf {
     let out = d.join("demos.h5");
     let opts = CollectOptions {
         env: EnvConfig::for_sticks(sticks),
         oracle: OracleConfig::default(),
         order: OrderMode::Fixed,
         demos,
-        seed: 2,
+        seed,
         workers: 2,
         out: out.clone(),
         failures_out: None,
