@@ -101,6 +101,38 @@ pub fn separated(wires: &[WireState], length: f64) -> bool {
     })
 }
 
+/// Angular margin (rad) within which a slot counts as on a carry's path (a seated end and the
+/// carried body are both a few millimetres wide; adjacent slots of the default comb are ~8° apart
+/// as seen from the clamp).
+const SWEEP_MARGIN: f64 = 0.02;
+
+/// For every ordered pair `(a, b)` where carrying wire `a` from where its grasp point lies to its
+/// slot swings its body across `b`'s slot: `a` should be seated before `b`, whose seated end the
+/// carried body would otherwise sweep out of its slot. Angles are seen from `a`'s clamp exit
+/// (the body pivots about it): `b`'s slot is swept when its bearing lies between the bearings of
+/// `a`'s grasp point and of `a`'s slot.
+pub fn sweep_pairs(wires: &[WireState]) -> Vec<(usize, usize)> {
+    let bearing = |from: Point, to: Point| (to[1] - from[1]).atan2(to[0] - from[0]);
+    let mut pairs = Vec::new();
+    for (a, wa) in wires.iter().enumerate() {
+        let pivot = wa.polyline[0];
+        let start = bearing(pivot, wa.grasp);
+        let turn = wrap_pi(bearing(pivot, wa.slot.pos) - start);
+        for (b, wb) in wires.iter().enumerate() {
+            let at = wrap_pi(bearing(pivot, wb.slot.pos) - start);
+            let within = if turn >= 0.0 {
+                at > SWEEP_MARGIN && at < turn - SWEEP_MARGIN
+            } else {
+                at < -SWEEP_MARGIN && at > turn + SWEEP_MARGIN
+            };
+            if b != a && within {
+                pairs.push((a, b));
+            }
+        }
+    }
+    pairs
+}
+
 /// For every ordered pair `(a, b)` where wire `a` lies on top of wire `b` at a crossing: `a`
 /// must be moved before `b` (pulling `b` would drag `a`).
 pub fn on_top_pairs(wires: &[WireState]) -> Vec<(usize, usize)> {
@@ -116,4 +148,43 @@ pub fn on_top_pairs(wires: &[WireState]) -> Vec<(usize, usize)> {
         }
     }
     pairs
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A straight wire from `exit` to a grasp point at `grasp`, its slot at `slot`.
+    fn wire(exit: [f64; 2], grasp: [f64; 2], slot: [f64; 2]) -> WireState {
+        let p = |q: [f64; 2]| [q[0], q[1], 0.8];
+        WireState {
+            polyline: vec![p(exit), p(grasp)],
+            tip: p(grasp),
+            tip_dir: [1.0, 0.0, 0.0],
+            grasp: p(grasp),
+            grasp_heading: 0.0,
+            slot: Pose { pos: p(slot), quat: [1.0, 0.0, 0.0, 0.0] },
+            speed: 0.0,
+        }
+    }
+
+    #[test]
+    fn a_carry_across_another_slot_must_come_before_that_slot_is_filled() {
+        // Wire 0 lies far out on +y and goes to the lowest slot: its body swings across the
+        // slots of wires 1 and 2 (bearings between its grasp point's and its slot's). Wire 1
+        // lies on −y and goes to the middle slot, across wire 0's (−y) slot. Wire 2 lies just
+        // beyond its own slot and sweeps none.
+        let wires = [
+            wire([-0.24, -0.012], [0.05, 0.15], [0.10, -0.05]),
+            wire([-0.24, 0.0], [0.05, -0.15], [0.10, 0.0]),
+            wire([-0.24, 0.012], [0.09, 0.06], [0.10, 0.05]),
+        ];
+        let mut pairs = sweep_pairs(&wires);
+        pairs.sort_unstable();
+        assert_eq!(pairs, vec![(0, 1), (0, 2), (1, 0)]);
+        // A slot within the margin of the carry's start or end is not swept.
+        let beside =
+            [wire([-0.24, 0.0], [0.10, 0.0], [0.10, -0.05]), wire([-0.24, 0.0], [0.0, -0.2], [0.10, 0.0005])];
+        assert!(sweep_pairs(&beside).iter().all(|&(a, _)| a != 0), "{:?}", sweep_pairs(&beside));
+    }
 }

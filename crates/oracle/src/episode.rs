@@ -1,7 +1,7 @@
 //! Running the expert for one episode and recording everything a dataset stores.
 
 use wiresort_env::Comb;
-use wiresort_env::cable_task::on_top_pairs;
+use wiresort_env::cable_task::{on_top_pairs, sweep_pairs};
 use wiresort_env::{Action, WireSortEnv};
 
 use crate::config::OracleConfig;
@@ -89,14 +89,45 @@ impl Episode {
 /// one would drag it, and nothing holds a seated end). Over a solid comb the lower one is moved
 /// first: dragging the unseated ones on top of it does no harm, its teeth hold it once seated,
 /// and the wires laid after it pass over it instead of sweeping under it (N = 3, 30 episodes:
-/// top first 70 %, lower first 97 %; docs/results.md). Sticks keep the plan.
+/// top first 70 %, lower first 97 %; docs/results.md). Over a solid comb, too, a wire whose
+/// carry swings its body across another's slot is seated before that one
+/// ([`sweep_pairs`]: the body would sweep the seated end out), wherever that contradicts no
+/// crossing (expert, random order: N = 3 90.0 → 96.5 %, N = 4 66 → 85 %; docs/results.md).
+/// Sticks keep the plan.
 pub fn episode_order(planned: &[usize], env: &WireSortEnv) -> Vec<usize> {
-    let on_top = on_top_pairs(&env.wires());
+    let wires = env.wires();
+    let on_top = on_top_pairs(&wires);
     let before = match env.config().cable_task().comb {
         Comb::Drawn => on_top,
-        Comb::Solid => on_top.into_iter().map(|(upper, lower)| (lower, upper)).collect(),
+        Comb::Solid => {
+            let mut before: Vec<_> = on_top.into_iter().map(|(upper, lower)| (lower, upper)).collect();
+            for p in sweep_pairs(&wires) {
+                if !reaches(&before, p.1, p.0) {
+                    before.push(p);
+                }
+            }
+            before
+        }
     };
     physical_order(planned, &before)
+}
+
+/// Whether `to` follows `from` through the chain of `(a, b)` = "a before b" pairs.
+fn reaches(before: &[(usize, usize)], from: usize, to: usize) -> bool {
+    let mut seen = vec![from];
+    let mut stack = vec![from];
+    while let Some(x) = stack.pop() {
+        if x == to {
+            return true;
+        }
+        for &(a, b) in before {
+            if a == x && !seen.contains(&b) {
+                seen.push(b);
+                stack.push(b);
+            }
+        }
+    }
+    false
 }
 
 /// The order closest to `planned` in which every `(a, b)` of `before` has `a` ahead of `b`: at

@@ -169,3 +169,35 @@ fn over_a_solid_comb_the_lower_of_two_crossing_wires_is_moved_first() {
         assert!(checked >= 2, "{comb:?}: only {checked} crossed layouts");
     }
 }
+
+#[test]
+fn over_a_solid_comb_a_wire_whose_carry_crosses_a_slot_is_seated_before_it() {
+    use wiresort_env::cable_task::{on_top_pairs, sweep_pairs};
+    use wiresort_oracle::episode::episode_order;
+    let keeps = |order: &[usize], before: &[(usize, usize)]| {
+        let at = |o: usize| order.iter().position(|&x| x == o).unwrap();
+        before.iter().all(|&(a, b)| at(a) < at(b))
+    };
+    for n in [3, 4] {
+        let mut env = WireSortEnv::new(EnvConfig::for_cables(n)).unwrap();
+        let mut checked = 0;
+        for seed in 0..12 {
+            env.reset(seed).unwrap();
+            let wires = env.wires();
+            let sweeps = sweep_pairs(&wires);
+            let mut all: Vec<_> = on_top_pairs(&wires).iter().map(|&(upper, lower)| (lower, upper)).collect();
+            all.extend(&sweeps);
+            // Where crossings and sweeps together allow an order, the expert's keeps them all,
+            // whatever the plan.
+            if sweeps.is_empty() || !wiresort_oracle::permutations(n).iter().any(|p| keeps(p, &all)) {
+                continue;
+            }
+            for planned in [(0..n).collect::<Vec<_>>(), (0..n).rev().collect()] {
+                let order = episode_order(&planned, &env);
+                assert!(keeps(&order, &all), "N = {n}, seed {seed}: order {order:?}, constraints {all:?}");
+            }
+            checked += 1;
+        }
+        assert!(checked >= 2, "N = {n}: only {checked} layouts with a sweep");
+    }
+}
