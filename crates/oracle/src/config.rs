@@ -54,7 +54,8 @@ pub struct OracleConfig {
     pub recheck_placed: bool,
     /// Largest slide (m) of the grasp point along a stick's axis away from its centre, used when
     /// the open fingers would otherwise come down on another stick (`grasp_point`); 0 grasps at
-    /// the centre (the study's expert, and the default for N ≤ 2).
+    /// the centre (the study's expert, and the default for N ≤ 2). For wires: how far along the
+    /// end's straight last segment the grasp may slide off the teeth of a solid comb.
     pub grasp_slide: f64,
     /// Finger opening (m) to descend with where the full opening (`open_width`) finds no grasp
     /// point clear of the other sticks; 0 never narrows.
@@ -103,6 +104,9 @@ impl OracleConfig {
                 carry_speed: 0.4,
                 recheck_placed: true,
                 open_width: 0.016,
+                // Along the straight end segment, off the solid comb's teeth (N ≥ 3; N ≤ 2 keep
+                // the drawn comb, and their datasets their bytes).
+                grasp_slide: if env.sticks >= 3 { 0.02 } else { 0.0 },
                 ..Self::default()
             },
         }

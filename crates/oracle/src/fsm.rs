@@ -224,7 +224,9 @@ impl PhaseMachine {
         let along = (d[0] * a[0] + d[1] * a[1]).abs();
         let across = (d[0] * a[1] - d[1] * a[0]).abs();
         let w = v.gripper_width;
-        along <= g.half_length + 0.01
+        // A wire's grasp point has no extent, but its grasp may slide along the end segment.
+        let reach = if g.half_length > 0.0 { g.half_length } else { c.grasp_slide };
+        along <= reach + 0.01
             && across < 0.01
             && (e[2] - (st.pos[2] + c.grasp_height)).abs() < 0.015
             && w > 0.5 * g.diameter

@@ -7,6 +7,8 @@
 //! failure at N = 3 with the study's centre grasp). Sliding the grasp a few centimetres along the
 //! stick clears the neighbour in most of those layouts.
 
+use wiresort_env::cable_layout::GRASP_FROM_TIP;
+use wiresort_sim::cable_scene::{TOOTH_BACK, TOOTH_HALF_LENGTH, TOOTH_HALF_WIDTH, tooth_offset};
 use wiresort_sim::mjcf::ROBOT_BASE;
 
 use crate::view::TaskView;
@@ -27,6 +29,17 @@ const MARGIN: f64 = 0.01;
 const STEP: f64 = 0.01;
 /// Points sampled along each other stick's axis for the distance test.
 const SAMPLES: usize = 41;
+/// Where along a wire's last segment (m from the usual grasp point, + towards the tip) its
+/// grasp may slide, in the order tried: the last of the chain's 4.4 cm segments is straight
+/// from 4.4 cm before the tip to the tip, so every one of these points lies on it and holds the
+/// end as rigidly as the usual one; +8 mm leaves the pads 1.2 cm of wire before the tip.
+const WIRE_OFFSETS: [f64; 4] = [0.0, -0.01, 0.008, -0.02];
+/// Free space (m) kept between the fingers' footprint and a comb tooth: the fingers come down
+/// 1 cm in front of the teeth at the usual grasp point of a seated wire, so the sticks' margin
+/// would never clear them.
+const TOOTH_MARGIN: f64 = 0.003;
+/// Intervals of the points sampled along a tooth's 2 cm (4 mm apart).
+const TOOTH_SAMPLES: usize = 5;
 
 /// Unit vector along stick `s`'s axis, oriented so that the same stick gives the same vector
 /// whichever of its two headings (modulo π) a view reports.
@@ -64,6 +77,39 @@ fn clearance(v: &TaskView, s: usize, u: f64, opening: f64) -> f64 {
     best
 }
 
+/// Distance (m) between the open fingers' footprint when grasping wire `s` at offset `u` along
+/// its axis and the nearest tooth of a solid comb (negative: they overlap; infinite without
+/// teeth): the footprint of [`clearance`], grown by [`TOOTH_MARGIN`]. Other wires do not count:
+/// the fingers push a wire aside where a tooth stops them (and in a crowd of ends no point of a
+/// wire's last segment clears the 8.8 cm-wide footprint of [`clearance`]; docs/results.md).
+fn tooth_clearance(v: &TaskView, s: usize, u: f64, opening: f64) -> f64 {
+    if !v.geometry.solid_teeth {
+        return f64::INFINITY;
+    }
+    let a = axis(v, s);
+    let n = [-a[1], a[0]];
+    let g = point_on(v, s, u);
+    let half_along = FINGER_HALF_WIDTH + TOOTH_MARGIN;
+    let half_across = opening.min(MAX_OPENING) / 2.0 + FINGER_OUTSIDE + TOOTH_MARGIN;
+    let (back, side) = (TOOTH_BACK - GRASP_FROM_TIP, tooth_offset(v.geometry.diameter / 2.0));
+    let mut best = f64::INFINITY;
+    for (goal, &yaw) in v.goals.iter().zip(&v.goal_yaws) {
+        let (sin, cos) = yaw.sin_cos();
+        for k in [1.0, -1.0] {
+            // The tooth's centre line, sampled every 4 mm.
+            let c = [goal[0] - back * cos - k * side * sin, goal[1] - back * sin + k * side * cos];
+            for i in 0..=TOOTH_SAMPLES {
+                let t = TOOTH_HALF_LENGTH * (2.0 * i as f64 / TOOTH_SAMPLES as f64 - 1.0);
+                let d = [c[0] + t * cos - g[0], c[1] + t * sin - g[1]];
+                let dx = ((d[0] * a[0] + d[1] * a[1]).abs() - half_along).max(0.0);
+                let dy = ((d[0] * n[0] + d[1] * n[1]).abs() - half_across).max(0.0);
+                best = best.min((dx * dx + dy * dy).sqrt() - TOOTH_HALF_WIDTH);
+            }
+        }
+    }
+    best
+}
+
 /// How the expert grasps a stick: where along it and how wide it opens the fingers.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GraspChoice {
@@ -81,8 +127,11 @@ pub struct GraspChoice {
 pub fn choose_grasp(v: &TaskView, s: usize, slide: f64, openings: &[f64]) -> GraspChoice {
     let first = openings.first().copied().unwrap_or(MAX_OPENING);
     let centre = GraspChoice { offset: 0.0, opening: first };
-    if slide <= 0.0 || v.sticks.len() < 2 || v.geometry.half_length <= 0.0 {
+    if slide <= 0.0 || v.sticks.len() < 2 {
         return centre;
+    }
+    if v.geometry.half_length <= 0.0 {
+        return choose_wire_grasp(v, s, slide, openings);
     }
     let steps = (slide / STEP).round().max(1.0) as i32;
     // Offsets by how far (whole cm) they take the hand beyond `REACH` of the robot's base, then
@@ -109,6 +158,34 @@ pub fn choose_grasp(v: &TaskView, s: usize, slide: f64, openings: &[f64]) -> Gra
         }
     }
     best.1
+}
+
+/// The grasp of wire `s`: the first of [`WIRE_OFFSETS`] within ±`slide` (for each opening of
+/// `openings`, widest first) whose footprint clears the comb's teeth, else the one with the most
+/// clearance.
+fn choose_wire_grasp(v: &TaskView, s: usize, slide: f64, openings: &[f64]) -> GraspChoice {
+    // `axis` orients a wire's heading as it does a stick's: the sign turns "towards the tip"
+    // into an offset along it.
+    let a = axis(v, s);
+    let (sin, cos) = v.sticks[s].yaw.sin_cos();
+    let towards_tip = if a[0] * cos + a[1] * sin >= 0.0 { 1.0 } else { -1.0 };
+    let mut best: Option<(f64, GraspChoice)> = None;
+    for &opening in openings {
+        for u in WIRE_OFFSETS.into_iter().filter(|u| u.abs() <= slide + 1e-12) {
+            let choice = GraspChoice { offset: towards_tip * u, opening };
+            let free = tooth_clearance(v, s, choice.offset, opening);
+            if free >= 0.0 {
+                return choice;
+            }
+            if best.is_none_or(|(f, _)| free > f) {
+                best = Some((free, choice));
+            }
+        }
+    }
+    best.map_or(
+        GraspChoice { offset: 0.0, opening: openings.first().copied().unwrap_or(MAX_OPENING) },
+        |(_, c)| c,
+    )
 }
 
 /// The point of stick `s` at offset `u` along its axis (m, world; the centre's height).
@@ -138,6 +215,7 @@ mod tests {
                 half_turn_symmetric: true,
                 pos_tol: 0.01,
                 yaw_tol: 0.1,
+                solid_teeth: false,
             },
         }
     }
@@ -180,6 +258,48 @@ mod tests {
         assert_eq!(choose_grasp(&v, 0, 0.0, &[0.08]).offset, 0.0);
         let near = view(&[([ROBOT_BASE[0] + 0.6, 0.0], 0.0), ([ROBOT_BASE[0] + 0.6, 0.4], 0.0)]);
         assert_eq!(choose_grasp(&near, 0, 0.06, &[0.08]).offset, 0.0);
+    }
+
+    #[test]
+    fn a_wire_grasp_slides_along_its_end_segment_off_the_comb_teeth() {
+        // Wire 0 heading +x (towards its tip), pulled back by `short` from its place at the
+        // origin: its own slot's teeth (2–4 cm behind the place) come under the footprint.
+        let wire = |short: f64, yaw: f64| {
+            let mut v = view(&[([-short * yaw.cos(), -short * yaw.sin()], yaw), ([0.0, 0.3], 0.0)]);
+            v.geometry.half_length = 0.0;
+            v.geometry.diameter = 0.0016;
+            v.geometry.solid_teeth = true;
+            v.goals = vec![[0.0, 0.0, 0.8], [0.0, 0.3, 0.8]];
+            v.goal_yaws = vec![yaw, 0.0];
+            v
+        };
+        let at_place = wire(0.0, 0.0);
+        assert!(
+            tooth_clearance(&at_place, 0, 0.0, 0.016) >= 0.0,
+            "the usual grasp of a seated wire clears them"
+        );
+        assert_eq!(choose_grasp(&at_place, 0, 0.02, &[0.016]).offset, 0.0);
+        let pulled = wire(0.012, 0.0);
+        assert!(tooth_clearance(&pulled, 0, 0.0, 0.016) < 0.0);
+        assert_eq!(
+            choose_grasp(&pulled, 0, 0.02, &[0.016]).offset,
+            0.008,
+            "8 mm towards the tip clears them"
+        );
+        // Heading −x: "towards the tip" is the other way along the axis, the same point.
+        let flipped = wire(0.012, std::f64::consts::PI);
+        let u = choose_grasp(&flipped, 0, 0.02, &[0.016]).offset;
+        let (p, q) = (point_on(&flipped, 0, u), point_on(&pulled, 0, 0.008));
+        assert!((p[0] + q[0]).abs() < 1e-12 && (p[1] + q[1]).abs() < 1e-12, "{p:?} {q:?}");
+        // Pulled back 1.3 cm, no point clears them: the one with the most clearance (0.5 mm short).
+        let deep = wire(0.013, 0.0);
+        assert!(WIRE_OFFSETS.iter().all(|&u| tooth_clearance(&deep, 0, u, 0.016) < 0.0));
+        assert_eq!(choose_grasp(&deep, 0, 0.02, &[0.016]).offset, 0.008);
+        // Without slides or without teeth, the usual grasp point.
+        assert_eq!(choose_grasp(&pulled, 0, 0.0, &[0.016]).offset, 0.0);
+        let mut drawn = wire(0.012, 0.0);
+        drawn.geometry.solid_teeth = false;
+        assert_eq!(choose_grasp(&drawn, 0, 0.02, &[0.016]).offset, 0.0);
     }
 
     #[test]

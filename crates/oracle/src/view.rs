@@ -34,6 +34,9 @@ pub struct ObjectGeometry {
     pub pos_tol: f64,
     /// ... and this angle of the goal yaw (rad).
     pub yaw_tol: f64,
+    /// Whether each slot has solid teeth either side (the wire comb from N = 3 on;
+    /// `wiresort_sim::cable_scene::Comb::Solid`): obstacles the fingers must clear.
+    pub solid_teeth: bool,
 }
 
 impl ObjectGeometry {
@@ -50,6 +53,7 @@ impl ObjectGeometry {
                 half_turn_symmetric: true,
                 pos_tol,
                 yaw_tol,
+                solid_teeth: false,
             },
             TaskKind::Cables => {
                 let r = config.cable_task().material.radius;
@@ -60,6 +64,7 @@ impl ObjectGeometry {
                     half_turn_symmetric: false,
                     pos_tol,
                     yaw_tol,
+                    solid_teeth: config.cable_task().comb == wiresort_sim::cable_scene::Comb::Solid,
                 }
             }
         }
