@@ -104,9 +104,9 @@ impl OracleConfig {
                 carry_speed: 0.4,
                 recheck_placed: true,
                 open_width: 0.016,
-                // Along the straight end segment, off the solid comb's teeth (N ≥ 3; N ≤ 2 keep
-                // the drawn comb, and their datasets their bytes).
-                grasp_slide: if env.sticks >= 3 { 0.02 } else { 0.0 },
+                // Along the straight end segment, off the teeth of a solid comb (the default
+                // from N = 3 on; N ≤ 2 keep the drawn comb, and their datasets their bytes).
+                grasp_slide: if env.cable_task().comb == wiresort_env::Comb::Solid { 0.02 } else { 0.0 },
                 ..Self::default()
             },
         }
