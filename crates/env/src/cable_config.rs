@@ -158,11 +158,8 @@ impl CableTaskConfig {
     /// World xy of the middles of slot `i` of `n`'s two teeth (where [`Comb::Solid`] teeth
     /// stand).
     pub fn teeth_xy(&self, i: usize, n: usize) -> [[f64; 2]; 2] {
-        let [x, y] = self.slot_xy(i, n);
-        let (s, c) = self.slot_heading(i, n).sin_cos();
-        let back = wiresort_sim::cable_scene::TOOTH_BACK;
-        let side = wiresort_sim::cable_scene::tooth_offset(self.material.radius);
-        [1.0, -1.0].map(|k| [x - back * c - k * side * s, y - back * s + k * side * c])
+        use wiresort_sim::cable_scene::{TOOTH_BACK, teeth_middles};
+        teeth_middles(self.slot_xy(i, n), TOOTH_BACK, self.slot_heading(i, n), self.material.radius)
     }
 
     /// Checks every value for `wires` wires; the error names the field (prefixed `cables.`).

@@ -8,7 +8,7 @@
 //! stick clears the neighbour in most of those layouts.
 
 use wiresort_env::cable_layout::GRASP_FROM_TIP;
-use wiresort_sim::cable_scene::{TOOTH_BACK, TOOTH_HALF_LENGTH, TOOTH_HALF_WIDTH, tooth_offset};
+use wiresort_sim::cable_scene::{TOOTH_BACK, TOOTH_HALF_LENGTH, TOOTH_HALF_WIDTH, teeth_middles};
 use wiresort_sim::mjcf::ROBOT_BASE;
 
 use crate::view::TaskView;
@@ -91,13 +91,13 @@ fn tooth_clearance(v: &TaskView, s: usize, u: f64, opening: f64) -> f64 {
     let g = point_on(v, s, u);
     let half_along = FINGER_HALF_WIDTH + TOOTH_MARGIN;
     let half_across = opening.min(MAX_OPENING) / 2.0 + FINGER_OUTSIDE + TOOTH_MARGIN;
-    let (back, side) = (TOOTH_BACK - GRASP_FROM_TIP, tooth_offset(v.geometry.diameter / 2.0));
     let mut best = f64::INFINITY;
     for (goal, &yaw) in v.goals.iter().zip(&v.goal_yaws) {
         let (sin, cos) = yaw.sin_cos();
-        for k in [1.0, -1.0] {
+        // The goal is the grasp point's, GRASP_FROM_TIP before the end's place.
+        let back = TOOTH_BACK - GRASP_FROM_TIP;
+        for c in teeth_middles([goal[0], goal[1]], back, yaw, v.geometry.diameter / 2.0) {
             // The tooth's centre line, sampled every 4 mm.
-            let c = [goal[0] - back * cos - k * side * sin, goal[1] - back * sin + k * side * cos];
             for i in 0..=TOOTH_SAMPLES {
                 let t = TOOTH_HALF_LENGTH * (2.0 * i as f64 / TOOTH_SAMPLES as f64 - 1.0);
                 let d = [c[0] + t * cos - g[0], c[1] + t * sin - g[1]];

@@ -62,6 +62,15 @@ pub fn tooth_offset(r: f64) -> f64 {
     r + TOOTH_PLAY + TOOTH_HALF_WIDTH
 }
 
+/// Middles (x, y; m) of the two teeth of a slot whose axis has heading `heading` (rad), for wires
+/// of radius `r`, given a point on the axis `back` metres in front of the teeth (the end's place
+/// with [`TOOTH_BACK`]).
+pub fn teeth_middles(point: [f64; 2], back: f64, heading: f64, r: f64) -> [[f64; 2]; 2] {
+    let (s, c) = heading.sin_cos();
+    let side = tooth_offset(r);
+    [1.0, -1.0].map(|k| [point[0] - back * c - k * side * s, point[1] - back * s + k * side * c])
+}
+
 /// What varies between wire scenes.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CableScene {
