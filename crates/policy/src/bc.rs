@@ -1,4 +1,5 @@
-//! MLP behaviour cloning: MSE between the network's (normalised) action and the demonstrator's,
+//! MLP behaviour cloning: MSE between the network's (normalised) action and the demonstrator's
+//! (or a Gaussian mixture's negative log-likelihood of it, [`crate::head`]),
 //! trained by the shared epoch loop ([`crate::fit`]) on the `/mask/train` demos and validated on
 //! `/mask/valid`.
 
@@ -6,7 +7,7 @@ use std::ops::ControlFlow;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
-use tch::{Device, Kind, Tensor, nn, nn::Module};
+use tch::{Device, Kind, Tensor, nn};
 use wiresort_dataset::DemoFile;
 use wiresort_env::{EnvConfig, Rng};
 
@@ -109,15 +110,6 @@ impl BcObjective {
     }
 }
 
-/// The mean squared error of `pred` against `y` (B, H·7) over the entries `mask` (B, H·7) keeps
-/// (all without a mask).
-fn masked_mse(pred: &Tensor, y: &Tensor, mask: Option<&Tensor>) -> Tensor {
-    match mask {
-        None => pred.mse_loss(y, tch::Reduction::Mean),
-        Some(m) => ((pred - y).square() * m).sum(pred.kind()) / m.sum(pred.kind()).clamp_min(1.0),
-    }
-}
-
 fn is_zero(v: &f64) -> bool {
     *v == 0.0
 }
@@ -154,7 +146,7 @@ impl Objective for BcObjective {
             let x = self.context.apply(&g.x.index_select(0, idx), noise);
             let x = add_obs_noise(&x, (self.obs_noise, g.obs_cols), noise);
             let m = g.masks.as_ref().map(|(m, _)| m.index_select(0, idx));
-            return masked_mse(&self.net.forward(&x), &g.y.index_select(0, idx), m.as_ref());
+            return self.net.loss(&x, &g.y.index_select(0, idx), m.as_ref());
         }
         let total = idx.size()[0] as f64;
         let mut loss: Option<Tensor> = None;
@@ -169,8 +161,7 @@ impl Objective for BcObjective {
             }
             let x = add_obs_noise(&g.x.index_select(0, &mine), (self.obs_noise, g.obs_cols), noise);
             let m = g.masks.as_ref().map(|(m, _)| m.index_select(0, &mine));
-            let part = masked_mse(&self.net.forward(&x), &g.y.index_select(0, &mine), m.as_ref())
-                * (k as f64 / total);
+            let part = self.net.loss(&x, &g.y.index_select(0, &mine), m.as_ref()) * (k as f64 / total);
             loss = Some(match loss {
                 Some(l) => l + part,
                 None => part,
@@ -192,7 +183,7 @@ impl Objective for BcObjective {
             self.groups
                 .iter()
                 .map(|g| {
-                    let l = masked_mse(&net.forward(&g.xv), &g.yv, g.masks.as_ref().map(|(_, m)| m));
+                    let l = net.loss(&g.xv, &g.yv, g.masks.as_ref().map(|(_, m)| m));
                     l.to_kind(Kind::Double).double_value(&[]) * g.xv.size()[0] as f64 / total as f64
                 })
                 .sum()
@@ -298,6 +289,7 @@ pub fn train_bc_on(
     check_datasets(&files, cfg)?;
     let f = &files[0];
     cfg.mlp.chunk.as_ref().map_or(Ok(()), crate::chunks::ActionChunk::validate)?;
+    cfg.mlp.head.validate()?;
     let mut splits = Vec::with_capacity(files.len());
     let mut demos = Vec::with_capacity(files.len());
     for file in &files {

@@ -25,6 +25,7 @@ pub mod error;
 pub mod fit;
 pub mod flow;
 pub mod gripper;
+pub mod head;
 pub mod mlp;
 pub mod normalizer;
 pub mod object_encoder;

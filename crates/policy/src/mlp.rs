@@ -1,11 +1,13 @@
 //! The MLP of MLP-BC: `in → [hidden, ReLU] × k → 7·H, tanh`, optionally with the shared
 //! per-object encoder ([`crate::object_encoder`]) in front: concatenated per-object encodings,
-//! or with `object_set` pooled ones, so one network runs at any number of objects.
+//! or with `object_set` pooled ones, so one network runs at any number of objects. With the
+//! `gmm` head ([`crate::head`]) the last layer parameterises a Gaussian mixture instead.
 
 use serde::{Deserialize, Serialize};
 use tch::{Tensor, nn, nn::Module};
 use wiresort_env::ObjectBlocks;
 
+use crate::head::ActionHead;
 use crate::object_encoder::{ObjectEncoder, linears};
 
 /// Network shape.
@@ -25,6 +27,10 @@ pub struct MlpConfig {
     /// action per step, as before, and left out of the JSON).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub chunk: Option<crate::chunks::ActionChunk>,
+    /// How the last layer becomes actions (tanh + MSE, or a Gaussian mixture; the default tanh
+    /// is left out of the JSON, so configs from before the head existed are unchanged).
+    #[serde(default, skip_serializing_if = "ActionHead::is_tanh")]
+    pub head: ActionHead,
 }
 
 impl MlpConfig {
@@ -36,15 +42,25 @@ impl MlpConfig {
 
 impl Default for MlpConfig {
     fn default() -> Self {
-        Self { hidden: vec![256, 256, 256], object_encoder: None, object_set: false, chunk: None }
+        Self {
+            hidden: vec![256, 256, 256],
+            object_encoder: None,
+            object_set: false,
+            chunk: None,
+            head: ActionHead::Tanh,
+        }
     }
 }
 
-/// The network. Shapes: input (B, in) → output (B, out) in (−1, 1).
+/// The network. Shapes: input (B, in) → output (B, out) in (−1, 1); the last layer has
+/// `head.outputs(out)` values.
 #[derive(Debug)]
 pub struct Mlp {
     objects: Option<ObjectEncoder>,
     layers: Vec<nn::Linear>,
+    head: ActionHead,
+    /// Action values per prediction, out = 7·H.
+    out: usize,
 }
 
 impl Mlp {
@@ -66,13 +82,12 @@ impl Mlp {
         let trunk_in = objects.as_ref().map_or(input, |o| o.output_dim(input));
         let mut dims = vec![trunk_in];
         dims.extend(&cfg.hidden);
-        dims.push(output);
-        Self { objects, layers: linears(path, "l", &dims) }
+        dims.push(cfg.head.outputs(output));
+        Self { objects, layers: linears(path, "l", &dims), head: cfg.head, out: output }
     }
-}
 
-impl Module for Mlp {
-    fn forward(&self, x: &Tensor) -> Tensor {
+    /// The last layer's values, (B, in) → (B, head.outputs(out)).
+    fn raw(&self, x: &Tensor) -> Tensor {
         let last = self.layers.len() - 1;
         let mut h = match &self.objects {
             Some(o) => o.forward(x),
@@ -80,9 +95,23 @@ impl Module for Mlp {
         };
         for (i, l) in self.layers.iter().enumerate() {
             h = l.forward(&h);
-            h = if i < last { h.relu() } else { h.tanh() };
+            if i < last {
+                h = h.relu();
+            }
         }
         h
+    }
+
+    /// The head's training loss for inputs `x` (B, in) and normalised targets `y` (B, out) over
+    /// the entries `mask` (B, out) keeps ([`ActionHead::loss`]).
+    pub fn loss(&self, x: &Tensor, y: &Tensor, mask: Option<&Tensor>) -> Tensor {
+        self.head.loss(&self.raw(x), y, mask)
+    }
+}
+
+impl Module for Mlp {
+    fn forward(&self, x: &Tensor) -> Tensor {
+        self.head.act(&self.raw(x), self.out)
     }
 }
 
@@ -96,8 +125,7 @@ mod tests {
         tch::manual_seed(0);
         let vs = nn::VarStore::new(Device::Cpu);
         let blocks = ObjectBlocks { start: 2, size: 3, count: 2 };
-        let cfg =
-            MlpConfig { hidden: vec![8], object_encoder: Some(vec![4]), object_set: false, chunk: None };
+        let cfg = MlpConfig { hidden: vec![8], object_encoder: Some(vec![4]), ..MlpConfig::default() };
         // 2 proprio + 2 objects × 3 + 1 context value.
         let net = Mlp::with_objects(&vs.root(), 9, 7, &cfg, Some(blocks));
         let names: Vec<String> = vs.variables().into_keys().collect();
@@ -123,7 +151,12 @@ mod tests {
         let vs = nn::VarStore::new(Device::Cpu);
         // Trained with 2 objects of 3 values behind 2 proprioceptive values.
         let blocks = ObjectBlocks { start: 2, size: 3, count: 2 };
-        let cfg = MlpConfig { hidden: vec![8], object_encoder: Some(vec![4]), object_set: true, chunk: None };
+        let cfg = MlpConfig {
+            hidden: vec![8],
+            object_encoder: Some(vec![4]),
+            object_set: true,
+            ..MlpConfig::default()
+        };
         let net = Mlp::with_objects(&vs.root(), 8, 7, &cfg, Some(blocks));
         // Each object is encoded beside the proprioception (3 + 2 → 4), scored 4 → 1, and the
         // trunk sees 2 + 2·4 values whatever the count.

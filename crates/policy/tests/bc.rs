@@ -367,3 +367,41 @@ fn an_action_chunk_policy_predicts_h_actions_and_executes_e_of_them() {
     assert!(e.contains("h2_e3"), "{e}");
     std::fs::remove_dir_all(d).ok();
 }
+
+#[test]
+fn a_gmm_head_trains_saves_and_acts_with_one_components_mean() {
+    use wiresort_policy::head::ActionHead;
+    let d = dir("gmm");
+    let data = dataset(&d, 1, 3);
+    let mut cfg = quick(Condition::Obs);
+    cfg.mlp.head = ActionHead::Gmm { modes: 3 };
+    cfg.mlp.chunk = Some("h2_e1".parse().unwrap());
+    let (a, b) = (d.join("a"), d.join("b"));
+    let report = train(&data, &a, &cfg).unwrap();
+    train(&data, &b, &cfg).unwrap();
+    let w = |p: &Path| std::fs::read(p.join("model.safetensors")).unwrap();
+    assert!(w(&a) == w(&b), "same seed, same weights");
+    assert!(report.best_valid_loss.is_finite());
+    // The head reaches the checkpoint, and its last layer holds K·(2·H·7 + 1) values.
+    let meta = wiresort_policy::checkpoint::load_meta(&a).unwrap();
+    assert!(matches!(&meta.model, wiresort_policy::checkpoint::ModelConfig::MlpBc(m)
+        if m.head == ActionHead::Gmm { modes: 3 }));
+    let weights = Tensor::read_safetensors(a.join("model.safetensors")).unwrap();
+    let last_bias =
+        weights.iter().filter(|(n, _)| n.ends_with(".bias")).max_by_key(|(n, _)| n.clone()).unwrap();
+    assert_eq!(last_bias.1.size(), vec![3 * (2 * 14 + 1)], "{}", last_bias.0);
+    // The policy acts within the action bounds, the same way twice.
+    let obs: Vec<f32> = (0..60).map(|i| (i as f32 * 0.37).sin()).collect();
+    let act = |dir: &Path| MlpPolicy::load(dir, Device::Cpu).unwrap().act(&obs).unwrap();
+    let x = act(&a);
+    assert_eq!(x, act(&b));
+    assert!(x.iter().all(|v| v.is_finite()));
+    // A tanh head's config has no `head` key (configs from before it are unchanged), and a
+    // mixture of no components is refused.
+    let plain = serde_json::to_string(&MlpConfig::default()).unwrap();
+    assert!(!plain.contains("head"), "{plain}");
+    cfg.mlp.head = ActionHead::Gmm { modes: 0 };
+    let e = train(&data, &d.join("bad"), &cfg).unwrap_err().to_string();
+    assert!(e.contains("gmm") && e.contains("mode"), "{e}");
+    std::fs::remove_dir_all(d).ok();
+}

@@ -7,6 +7,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use wiresort_eval::{Actor, EvalError, evaluate_audited};
+use wiresort_policy::head::ActionHead;
 use wiresort_policy::{
     BcConfig, ChunkConfig, Condition, ContextTraining, DpfmConfig, DpfmModel, DpfmPolicy, EpochMetrics,
     MlpConfig, NoiseMode, NormKind, TrainConfig, TrainReport, UnetConfig, train_bc_on, train_dpfm,
@@ -365,6 +366,12 @@ pub struct TrainBcArgs {
     /// (docs/results.md, issue 22). Default: one action per step.
     #[arg(long, value_name = "hH_eE")]
     chunk: Option<wiresort_policy::chunks::ActionChunk>,
+    /// Output head: a mixture of K diagonal Gaussians over the action (chunk), trained by its
+    /// negative log-likelihood (robomimic's BC-GMM); the policy acts with the heaviest
+    /// component's mean, so two answers in the demos for one state give one of them, not their
+    /// average. Default: one tanh action trained by MSE.
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
+    gmm_modes: Option<u64>,
 }
 
 /// The object encoder's widths for `train bc`: as given, else the task's default (the task read
@@ -525,6 +532,7 @@ pub fn bc(args: &TrainBcArgs) -> Result<()> {
             },
             object_set: args.object_set,
             chunk: args.chunk,
+            head: args.gmm_modes.map_or(ActionHead::Tanh, |k| ActionHead::Gmm { modes: k as usize }),
         },
         obs_noise: args.obs_noise,
         ema_decay: args.ema_decay,
