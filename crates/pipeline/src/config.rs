@@ -194,13 +194,14 @@ mod tests {
             let c = PipelineConfig::load(n).unwrap();
             assert_eq!(c.name, n);
         }
-        // The study's budget trains its MLP as an ensemble of three chunked networks, keeping
-        // their last epochs; a single network's stage serialises as before the field existed.
+        // The study's budget trains its MLP as an ensemble of three chunked networks with a
+        // two-component mixture head, keeping their last epochs; a single network's stage serialises as before the field existed.
         let c = PipelineConfig::load("n1_200").unwrap();
         assert_eq!(c.bc[0].members, 3);
         let BcKind::MlpBc(bc) = &c.bc[0].kind else { panic!("the n1_200 mlp stage is MLP-BC") };
         assert_eq!(bc.train.keep, wiresort_policy::Keep::Last);
         assert_eq!(bc.mlp.chunk, Some(wiresort_policy::chunks::ActionChunk { horizon: 4, exec: 3 }));
+        assert_eq!(bc.mlp.head, wiresort_policy::head::ActionHead::Gmm { modes: 2 });
         let n1 = PipelineConfig::load("n1").unwrap();
         assert!(!serde_json::to_string(&n1.bc[0]).unwrap().contains("members"));
         let mut v: serde_json::Value = serde_json::from_str(EMBEDDED[0].1).unwrap();

@@ -369,7 +369,9 @@ pub struct TrainBcArgs {
     /// Output head: a mixture of K diagonal Gaussians over the action (chunk), trained by its
     /// negative log-likelihood (robomimic's BC-GMM); the policy acts with the heaviest
     /// component's mean, so two answers in the demos for one state give one of them, not their
-    /// average. Default: one tanh action trained by MSE.
+    /// average. N = 1 at 200 demos with `--chunk h4_e3`: one network 79.5 → 94.75 % with K = 2
+    /// (two seeds / four seeds, test seed 1000), an ensemble of three 97 % (docs/results.md,
+    /// issue 22). Default: one tanh action trained by MSE.
     #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
     gmm_modes: Option<u64>,
 }
