@@ -19,7 +19,6 @@ use wiresort_dataset::{CollectOptions, collect};
 use wiresort_env::EnvConfig;
 use wiresort_env::rng::derive_seed;
 use wiresort_oracle::OracleConfig;
-use wiresort_policy::ensemble::Combine;
 use wiresort_policy::{Condition, EpochMetrics, train_bc, train_dpfm, train_phase};
 
 pub use config::{BcKind, BcStage, PhaseStage, PipelineConfig};
@@ -382,7 +381,7 @@ pub fn run(
                 std::fs::create_dir_all(d).map_err(io(d))?;
                 train_one(d, seed + k as u64)?;
             }
-            wiresort_policy::ensemble::save(sdir, &dirs, Combine::Mean, true)
+            wiresort_policy::ensemble::save(sdir, &dirs, true)
                 .map_err(|e| e.to_string())
                 .map_err(stage_err(&name))?;
             dirs.iter().try_for_each(|d| attach(d))

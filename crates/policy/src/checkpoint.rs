@@ -70,9 +70,6 @@ pub struct CheckpointMeta {
     /// the directory holds no weights of its own.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub members: Vec<String>,
-    /// How an ensemble combines its members' actions (left out for the mean, and for one network).
-    #[serde(default, skip_serializing_if = "crate::ensemble::Combine::is_mean")]
-    pub combine: crate::ensemble::Combine,
     /// Epoch the weights are from.
     pub epoch: usize,
     /// Validation loss at that epoch.
@@ -108,7 +105,6 @@ impl CheckpointMeta {
             dataset_fingerprint: fingerprint(f.path())?,
             also_datasets: Vec::new(),
             members: Vec::new(),
-            combine: crate::ensemble::Combine::Mean,
             epoch: 0,
             valid_loss: f64::INFINITY,
             wiresort_version: env!("CARGO_PKG_VERSION").to_string(),

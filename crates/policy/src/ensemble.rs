@@ -1,9 +1,9 @@
 //! An ensemble of behaviour-cloning policies acting as one: every member sees the same
-//! observation and the executed action combines theirs ([`Combine`]: their mean, or the medoid).
+//! observation and the executed action is their mean.
 //!
 //! Shape timeline of [`Ensemble::act`]: observation (D) → each of the M members' own input
-//! pipeline, network and de-normalisation → M actions (M, 7) in [−1, 1] → the six arm dimensions
-//! combined over M; the gripper command is the members' most frequent demonstrated level (ties:
+//! pipeline, network and de-normalisation → M actions (M, 7) in [−1, 1] → mean over M of the six
+//! arm dimensions; the gripper command is the members' most frequent demonstrated level (ties:
 //! the earliest member's), or their mean where the demonstrations have no levels.
 //!
 //! An ensemble is also a checkpoint ([`save`]): `checkpoint.json` is the first member's with the
@@ -16,8 +16,6 @@
 
 use std::path::{Path, PathBuf};
 
-use serde::{Deserialize, Serialize};
-
 use crate::checkpoint::{META, load_meta};
 use crate::error::PolicyError;
 use crate::normalizer::Normalizer;
@@ -25,57 +23,10 @@ use crate::phase_detector::PhaseSourceSpec;
 use crate::policy::Policy;
 use crate::{GripperLevels, load_policy};
 
-/// How an ensemble makes one arm action of its members' M actions.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Combine {
-    /// The mean over the members.
-    #[default]
-    Mean,
-    /// The medoid: the action of the member whose arm action lies nearest the others' (least sum
-    /// of Euclidean distances over the six arm dimensions; ties: the earliest member). A vote:
-    /// where members pick different demonstrated answers for one state (a mixture head's modes:
-    /// descend here or go back up), the mean lands between them and the medoid on the majority's.
-    Medoid,
-}
-
-impl Combine {
-    /// Whether this is the default (left out of `checkpoint.json` then).
-    pub fn is_mean(&self) -> bool {
-        *self == Combine::Mean
-    }
-
-    /// The arm action (6) of the members' actions `actions` (M, 7).
-    fn arm(&self, actions: &[[f32; 7]]) -> [f32; 6] {
-        let mut a = [0f32; 6];
-        match self {
-            Combine::Mean => {
-                let m = actions.len() as f32;
-                for (d, v) in a.iter_mut().enumerate() {
-                    *v = actions.iter().map(|x| x[d]).sum::<f32>() / m;
-                }
-            }
-            Combine::Medoid => {
-                let dist =
-                    |x: &[f32; 7], y: &[f32; 7]| (0..6).map(|d| (x[d] - y[d]).powi(2)).sum::<f32>().sqrt();
-                let cost = |x: &[f32; 7]| actions.iter().map(|y| dist(x, y)).sum::<f32>();
-                // The first of the least: min_by keeps the first minimum.
-                let best = actions
-                    .iter()
-                    .min_by(|x, y| cost(x).total_cmp(&cost(y)))
-                    .expect("an ensemble has members");
-                a.copy_from_slice(&best[..6]);
-            }
-        }
-        a
-    }
-}
-
 /// M ≥ 2 policies trained on the same dataset (the same action normaliser and gripper levels).
 #[derive(Debug)]
 pub struct Ensemble {
     members: Vec<Box<dyn Policy>>,
-    combine: Combine,
 }
 
 impl Ensemble {
@@ -100,13 +51,7 @@ impl Ensemble {
                 )));
             }
         }
-        Ok(Self { members, combine: Combine::Mean })
-    }
-
-    /// The same ensemble acting with `combine` (the default: [`Combine::Mean`]).
-    pub fn with_combine(mut self, combine: Combine) -> Self {
-        self.combine = combine;
-        self
+        Ok(Self { members })
     }
 
     /// Loads the checkpoints `dirs` (MLP-BC or DPFM, any mix) onto `device`, each checked against
@@ -150,8 +95,11 @@ impl Policy for Ensemble {
 
     fn act(&mut self, obs: &[f32]) -> Result<[f32; 7], PolicyError> {
         let actions = self.members.iter_mut().map(|m| m.act(obs)).collect::<Result<Vec<_>, _>>()?;
+        let m = actions.len() as f32;
         let mut a = [0f32; 7];
-        a[..6].copy_from_slice(&self.combine.arm(&actions));
+        for (d, v) in a.iter_mut().enumerate().take(6) {
+            *v = actions.iter().map(|x| x[d]).sum::<f32>() / m;
+        }
         let g: Vec<f32> = actions.iter().map(|x| x[6]).collect();
         a[6] = self.gripper(&g);
         Ok(a)
@@ -177,13 +125,12 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> PolicyError + '_ {
     move |e| PolicyError::Io { path: path.to_path_buf(), message: e.to_string() }
 }
 
-/// Writes the ensemble of the checkpoints `members`, acting with `combine`, as one checkpoint
-/// into `dir`: checks that
+/// Writes the ensemble of the checkpoints `members` as one checkpoint into `dir`: checks that
 /// they load together ([`Ensemble::load`], one task), copies each one's weights, metadata and
 /// attached phase detector into `dir/members/mK`, and writes `dir/checkpoint.json` last, so an
 /// interrupted write leaves nothing that loads. An existing checkpoint in `dir` is refused
 /// unless `force` (its `checkpoint.json` is then removed first and its members replaced).
-pub fn save(dir: &Path, members: &[PathBuf], combine: Combine, force: bool) -> Result<(), PolicyError> {
+pub fn save(dir: &Path, members: &[PathBuf], force: bool) -> Result<(), PolicyError> {
     let meta_path = dir.join(META);
     if meta_path.exists() && !force {
         return Err(PolicyError::Checkpoint {
@@ -250,30 +197,8 @@ pub fn save(dir: &Path, members: &[PathBuf], combine: Combine, force: bool) -> R
         }
         std::fs::remove_dir_all(&stale).map_err(io(&stale))?;
     }
-    let meta = crate::CheckpointMeta { members: names, combine, ..first.clone() };
+    let meta = crate::CheckpointMeta { members: names, ..first.clone() };
     let text = serde_json::to_string_pretty(&meta).map_err(|e| PolicyError::Invalid(e.to_string()))?;
     wiresort_io::atomic_write(&meta_path, text.as_bytes())?;
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn act(v: f32) -> [f32; 7] {
-        [v, -v, 0.5 * v, 0.0, 0.0, v, 1.0]
-    }
-
-    #[test]
-    fn the_medoid_takes_the_majoritys_answer_where_the_mean_lands_between() {
-        // Two members descend (−0.8), one goes back up (+0.9).
-        let actions = [act(-0.8), act(0.9), act(-0.75)];
-        let mean = Combine::Mean.arm(&actions);
-        assert!((mean[0] - (-0.8 + 0.9 - 0.75) / 3.0).abs() < 1e-6, "{mean:?}");
-        // Distances to the others (in units of the first dimension): −0.8 1.75, +0.9 3.35, −0.75 1.70.
-        assert_eq!(Combine::Medoid.arm(&actions), act(-0.75)[..6]);
-        // Ties go to the earliest member.
-        assert_eq!(Combine::Medoid.arm(&[act(0.2), act(-0.2)]), act(0.2)[..6]);
-        assert_eq!(Combine::Medoid.arm(&[act(0.3)]), act(0.3)[..6]);
-    }
 }

@@ -383,7 +383,7 @@ pub fn load_policy(
     InputPipeline::new(meta.clone(), dir).check_layout(layout)?;
     if !meta.members.is_empty() {
         let members: Vec<PathBuf> = meta.members.iter().map(|m| dir.join(m)).collect();
-        return Ok(Box::new(crate::Ensemble::load(&members, device, layout)?.with_combine(meta.combine)));
+        return Ok(Box::new(crate::Ensemble::load(&members, device, layout)?));
     }
     Ok(match meta.model {
         ModelConfig::MlpBc(_) => Box::new(MlpPolicy::load(dir, device)?),

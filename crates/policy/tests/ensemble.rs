@@ -1,4 +1,4 @@
-//! Ensembles: the executed action is the members' mean or medoid (gripper: their most frequent level), an
+//! Ensembles: the executed action is the members' mean (gripper: their most frequent level), an
 //! ensemble saved as one checkpoint loads and acts the same, members of another dataset or too
 //! few members are refused.
 
@@ -10,7 +10,6 @@ use std::path::PathBuf;
 use common::{dataset, dir};
 use tch::Device;
 use wiresort_env::ObsLayout;
-use wiresort_policy::ensemble::Combine;
 use wiresort_policy::{BcConfig, Ensemble, Policy, PolicyError, TrainConfig, load_policy, train_bc};
 
 fn trained(data: &std::path::Path, out: PathBuf, seed: u64) -> PathBuf {
@@ -51,7 +50,7 @@ fn an_ensemble_executes_the_mean_of_its_members() {
     // Saved as one checkpoint it loads like any policy and acts the same, also once the member
     // runs are gone (their files were copied).
     let saved = d.join("saved");
-    wiresort_policy::ensemble::save(&saved, &runs, Combine::Mean, false).unwrap();
+    wiresort_policy::ensemble::save(&saved, &runs, false).unwrap();
     runs.iter().for_each(|r| std::fs::remove_dir_all(r).unwrap());
     let mut loaded = load_policy(&saved, Device::Cpu, &layout).unwrap();
     ens.reset(3);
@@ -60,7 +59,7 @@ fn an_ensemble_executes_the_mean_of_its_members() {
     // A residual base acts through a batch of episodes: K copies of the ensemble.
     let batch = wiresort_policy::load_policy_batch(&saved, Device::Cpu, &layout, 2).unwrap();
     assert_eq!(batch.action_norm(), ens.action_norm());
-    let e = wiresort_policy::ensemble::save(&saved, &runs, Combine::Mean, false).unwrap_err().to_string();
+    let e = wiresort_policy::ensemble::save(&saved, &runs, false).unwrap_err().to_string();
     assert!(e.contains("--force"), "{e}");
     let e = wiresort_policy::MlpPolicy::load(&saved, Device::Cpu).unwrap_err().to_string();
     assert!(e.contains("is an ensemble of 3"), "{e}");
@@ -69,7 +68,7 @@ fn an_ensemble_executes_the_mean_of_its_members() {
     for (k, x) in two.iter().enumerate() {
         wiresort_policy::checkpoint::copy_checkpoint(&saved.join(format!("members/m{k}")), x).unwrap();
     }
-    wiresort_policy::ensemble::save(&saved, &two, Combine::Mean, true).unwrap();
+    wiresort_policy::ensemble::save(&saved, &two, true).unwrap();
     assert_eq!(wiresort_policy::checkpoint::load_meta(&saved).unwrap().members.len(), 2);
     assert!(!saved.join("members/m2").exists());
     load_policy(&saved, Device::Cpu, &layout).unwrap();
@@ -92,35 +91,5 @@ fn members_of_another_dataset_or_a_lone_member_are_refused() {
     // Another observation layout names the member.
     let e = Ensemble::load(&[a.clone(), a], Device::Cpu, &ObsLayout::new(2)).unwrap_err().to_string();
     assert!(e.contains("expects observations"), "{e}");
-    std::fs::remove_dir_all(d).ok();
-}
-
-#[test]
-fn a_medoid_ensemble_acts_with_the_member_nearest_the_others() {
-    let d = dir("ensemble-medoid");
-    let data = dataset(&d, 1, 3);
-    let runs: Vec<PathBuf> = (0..3).map(|s| trained(&data, d.join(format!("s{s}")), s)).collect();
-    let layout = ObsLayout::new(1);
-    let saved = d.join("saved");
-    wiresort_policy::ensemble::save(&saved, &runs, Combine::Medoid, false).unwrap();
-    let text = std::fs::read_to_string(saved.join("checkpoint.json")).unwrap();
-    assert!(text.contains("\"combine\": \"medoid\""), "{text}");
-    let mut ens = load_policy(&saved, Device::Cpu, &layout).unwrap();
-    let mut members: Vec<Box<dyn Policy>> =
-        runs.iter().map(|r| load_policy(r, Device::Cpu, &layout).unwrap()).collect();
-    for t in 0..3 {
-        let obs: Vec<f32> = (0..layout.dim()).map(|i| ((i + 5 * t) as f32 * 0.61).cos()).collect();
-        let a = ens.act(&obs).unwrap();
-        let each: Vec<[f32; 7]> = members.iter_mut().map(|m| m.act(&obs).unwrap()).collect();
-        let cost = |x: &[f32; 7]| {
-            each.iter().map(|y| (0..6).map(|k| (x[k] - y[k]).powi(2)).sum::<f32>().sqrt()).sum::<f32>()
-        };
-        let best = (0..3).min_by(|&i, &j| cost(&each[i]).total_cmp(&cost(&each[j]))).unwrap();
-        assert_eq!(a[..6], each[best][..6], "step {t}: {each:?}");
-    }
-    // The default (mean) leaves the key out, so ensembles written before it load unchanged.
-    let mean = d.join("mean");
-    wiresort_policy::ensemble::save(&mean, &runs, Combine::Mean, false).unwrap();
-    assert!(!std::fs::read_to_string(mean.join("checkpoint.json")).unwrap().contains("combine"));
     std::fs::remove_dir_all(d).ok();
 }

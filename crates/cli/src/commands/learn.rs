@@ -7,7 +7,6 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use wiresort_eval::{Actor, EvalError, evaluate_audited};
-use wiresort_policy::ensemble::Combine;
 use wiresort_policy::head::ActionHead;
 use wiresort_policy::{
     BcConfig, ChunkConfig, Condition, ContextTraining, DpfmConfig, DpfmModel, DpfmPolicy, EpochMetrics,
@@ -225,7 +224,7 @@ impl CommonTrainArgs {
             let member = Member { out: dir, seed: self.seed + k as u64, resume };
             run.train(self.device, self.epochs, |d, e| train(&member, d, e))?;
         }
-        wiresort_policy::ensemble::save(&self.out, &dirs, Combine::Mean, true)?;
+        wiresort_policy::ensemble::save(&self.out, &dirs, true)?;
         println!("wrote the ensemble of {} members to {}", self.members, self.out.display());
         Ok(())
     }
@@ -488,35 +487,15 @@ pub struct EnsembleArgs {
     /// Replace an ensemble checkpoint already in --out.
     #[arg(long)]
     force: bool,
-    /// How the members' arm actions become one: their mean, or the medoid (the action of the
-    /// member nearest the others: a vote, for mixture-head members that may pick different modes).
-    #[arg(long, value_enum, default_value = "mean")]
-    combine: CombineArg,
     /// The members: BC checkpoints (MLP-BC or DPFM) of one dataset, e.g. runs with other
     /// training seeds, or snapshots.
     #[arg(value_name = "RUN_DIR", num_args = 2.., required = true)]
     members: Vec<PathBuf>,
 }
 
-/// CLI mirror of [`Combine`].
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
-pub enum CombineArg {
-    Mean,
-    Medoid,
-}
-
-impl From<CombineArg> for Combine {
-    fn from(c: CombineArg) -> Self {
-        match c {
-            CombineArg::Mean => Combine::Mean,
-            CombineArg::Medoid => Combine::Medoid,
-        }
-    }
-}
-
-/// Writes one checkpoint that acts with the combined (mean or medoid) action of several.
+/// Writes one checkpoint that acts with the mean action of several.
 pub fn ensemble(args: &EnsembleArgs) -> Result<()> {
-    wiresort_policy::ensemble::save(&args.out, &args.members, args.combine.into(), args.force)?;
+    wiresort_policy::ensemble::save(&args.out, &args.members, args.force)?;
     println!("wrote the ensemble of {} checkpoints to {}", args.members.len(), args.out.display());
     Ok(())
 }
