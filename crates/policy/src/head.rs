@@ -186,11 +186,16 @@ mod tests {
     fn fitting_a_two_valued_target_gives_one_of_the_values_not_their_mean() {
         // Half the samples want −0.8 and half +0.8 for the same input: MSE learns ≈ 0, the
         // mixture's mode one of ±0.8.
-        tch::manual_seed(0);
+        // A fixed start (not libtorch's global generator, which tests on other threads draw from):
+        // the tanh output, or two means apart, equal std pre-activations and nearly equal weights.
         let y = Tensor::from_slice(&[-0.8f32, 0.8]).repeat([64]).view([128, 1]);
-        for (head, far_from_zero) in [(ActionHead::Tanh, false), (ActionHead::Gmm { modes: 2 }, true)] {
-            let init = Tensor::randn([1, head.outputs(1) as i64], (Kind::Float, Device::Cpu)) * 0.5;
-            let mut raw = init.set_requires_grad(true);
+        let starts: [(ActionHead, &[f32], bool); 2] = [
+            (ActionHead::Tanh, &[0.3], false),
+            (ActionHead::Gmm { modes: 2 }, &[-0.3, 0.3, 0.0, 0.0, 0.1, 0.0], true),
+        ];
+        for (head, start, far_from_zero) in starts {
+            assert_eq!(start.len(), head.outputs(1));
+            let mut raw = raw_of(start, &[], &[]).set_requires_grad(true);
             for _ in 0..2000 {
                 let loss = head.loss(&raw.expand([128, -1], false), &y, None);
                 raw.zero_grad();
