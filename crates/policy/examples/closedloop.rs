@@ -1,9 +1,10 @@
 //! Closed-loop trace of a BC checkpoint (debugging aid):
-//! `cargo run --release -p wiresort-policy --example closedloop -- RUN_DIR SEED [EVERY] [STEPS]`.
+//! `cargo run --release -p wiresort-policy --example closedloop -- RUN_DIR SEED [EVERY] [STEPS] [PHASE_MODEL]`.
 //!
 //! Prints every EVERY-th step (default 5, up to STEPS, default 500): grip-site position and yaw,
 //! finger opening, each stick's position and yaw, the phase tracker's (phase, active stick) and
-//! the policy's action.
+//! the policy's action. With PHASE_MODEL (a `train phase` run dir) an obs+phase policy takes its
+//! context from that detector (as `eval --phase-model`); the printed phase stays the tracker's.
 
 use std::path::PathBuf;
 
@@ -27,6 +28,9 @@ fn main() {
     let mut env = WireSortEnv::new(cfg.clone()).expect("env");
     let mut tracker = PhaseTracker::for_env(OracleConfig::for_env(&cfg), &cfg, None);
     let mut obs = env.reset(seed).expect("reset");
+    if let Some(d) = a.get(4) {
+        p.set_phase_source(&wiresort_policy::PhaseSourceSpec::Learned(PathBuf::from(d))).expect("detector");
+    }
     p.reset(0);
     for t in 0..steps {
         let (phase, active) = tracker.update(&obs).expect("tracker");
