@@ -52,3 +52,19 @@ def test_a_committed_checkpoint_reproduces_wiresort_eval(cli, root, run):
         assert a["ret"] == pytest.approx(b["ret"], rel=1e-9)
     assert loop["episodes"] == 3
 
+
+def test_an_obs_phase_policy_takes_its_context_from_a_learned_detector(cli, root):
+    run, detector = root / "results/n2_random_mlp_obsphase_200_gmm2_ens3", root / "results/n2_phase_gru_200_noise0.1"
+    policy = wiresort.Policy(run, phase_model=detector)
+    assert "task='sticks', objects=2, phase_source=None, phase_model=" in repr(policy)
+    ours = wiresort.evaluate(policy, episodes=4, seed=1000, workers=2)
+    theirs = json.loads(cli("eval", "--checkpoint", run, "--phase-model", detector, "--episodes", 4, "--seed", 1000,
+                            "--json"))
+    assert ours["per_episode"] == theirs["per_episode"]
+    # Stepped from Python, the policy feeds the same detector: the same episodes.
+    loop = wiresort._evaluate_loop(policy, policy.make_env(), 2, 1000)
+    for a, b in zip(loop["per_episode"], theirs["per_episode"]):
+        assert (a["seed"], a["success"], a["length"]) == (b["seed"], b["success"], b["length"])
+    # The source is what changes the episodes: the tracker's context gives others.
+    tracker = wiresort.evaluate(wiresort.Policy(run, phase_source="tracker"), episodes=4, seed=1000, workers=2)
+    assert tracker["per_episode"] != ours["per_episode"]

@@ -83,3 +83,17 @@ def test_corrupt_dataset_and_checkpoint_for_another_task(tmp_path, root):
         wiresort.evaluate(policy, wiresort.WireSortEnv(objects=2), episodes=1)
     with pytest.raises(ValueError, match="trained on the sticks task with 1"):
         wiresort.evaluate(policy, gym.make("wiresort/Sticks-N2-v0"), episodes=1)
+
+
+def test_a_phase_source_names_a_real_detector_for_a_phase_policy(tmp_path, root):
+    run, detector = root / "results/n2_random_mlp_obsphase_200_gmm2_ens3", root / "results/n2_phase_gru_200_noise0.1"
+    with pytest.raises(ValueError, match="phase source `oracle`"):
+        wiresort.Policy(run, phase_source="oracle")
+    with pytest.raises(ValueError, match="need a detector"):
+        wiresort.Policy(run, phase_source="learned")
+    with pytest.raises(FileNotFoundError, match="nowhere"):
+        wiresort.Policy(run, phase_model=tmp_path / "nowhere")
+    with pytest.raises(ValueError, match="no detector.json there"):
+        wiresort.Policy(run, phase_model=tmp_path)
+    with pytest.raises(ValueError, match="takes no phase context"):
+        wiresort.Policy(root / "results/n1_mlp_obs_dart", phase_model=detector)

@@ -51,7 +51,7 @@ pub use gripper::GripperLevels;
 pub use mlp::{Mlp, MlpConfig};
 pub use normalizer::{NormKind, Normalizer};
 pub use optim::{AdamW, AdamWConfig};
-pub use phase_detector::{DetectorMeta, PhaseDetector, PhaseSource, PhaseSourceSpec};
+pub use phase_detector::{DetectorMeta, PhaseDetector, PhaseSource, PhaseSourceKind, PhaseSourceSpec};
 pub use phase_net::{PhaseArch, PhaseNetConfig};
 pub use phase_train::{PhaseTrainConfig, train_phase};
 pub use policy::{ChunkExecution, InputPipeline, MlpPolicy, Policy, load_policy};

@@ -131,7 +131,65 @@ pub enum PhaseSourceSpec {
     Hybrid(PathBuf),
 }
 
+/// The phase source a front end names (`--phase-source`, Python's `phase_source=`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PhaseSourceKind {
+    /// The heuristic tracker.
+    Tracker,
+    /// A learned detector.
+    Learned,
+    /// The tracker's phase with the detector's active object.
+    Hybrid,
+}
+
+impl std::str::FromStr for PhaseSourceKind {
+    type Err = PolicyError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "tracker" => Ok(Self::Tracker),
+            "learned" => Ok(Self::Learned),
+            "hybrid" => Ok(Self::Hybrid),
+            other => Err(PolicyError::Invalid(format!(
+                "phase source `{other}`: expected `tracker`, `learned` or `hybrid`"
+            ))),
+        }
+    }
+}
+
 impl PhaseSourceSpec {
+    /// The source a front end asks for with `kind` and the detector run dir `model`: `None` (the
+    /// policy's own: the tracker, or a detector attached to an RL run's base) when neither is
+    /// given; a detector given alone implies `learned`; with `tracker` a detector is not used
+    /// for acting (`eval --phase-audit` scores it). Errors name a missing detector or a directory
+    /// without [`DETECTOR_META`].
+    pub fn resolve(kind: Option<PhaseSourceKind>, model: Option<&Path>) -> Result<Option<Self>, PolicyError> {
+        Ok(match (kind, model) {
+            (None, None) => None,
+            (Some(PhaseSourceKind::Tracker), _) => Some(Self::Tracker),
+            (_, Some(d)) => {
+                if !d.join(DETECTOR_META).is_file() {
+                    return Err(PolicyError::Checkpoint {
+                        path: d.to_path_buf(),
+                        message: format!(
+                            "not a phase detector: no {DETECTOR_META} there (train one with `wiresort train phase`)"
+                        ),
+                    });
+                }
+                Some(match kind {
+                    Some(PhaseSourceKind::Hybrid) => Self::Hybrid(d.to_path_buf()),
+                    _ => Self::Learned(d.to_path_buf()),
+                })
+            }
+            (Some(_), None) => {
+                return Err(PolicyError::Invalid(
+                    "the learned and hybrid phase sources need a detector (a `wiresort train phase` run dir)"
+                        .into(),
+                ));
+            }
+        })
+    }
+
     /// The detector's run directory, if the source uses one.
     pub fn detector(&self) -> Option<&Path> {
         match self {
@@ -265,4 +323,37 @@ pub fn attach(policy_dir: &Path, detector: &Path) -> Result<(), PolicyError> {
         wiresort_io::atomic_write(&d, &bytes)?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_front_ends_phase_source_resolves_to_the_spec_or_a_clear_error() {
+        let dir = std::env::temp_dir().join(format!("wiresort-resolve-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let kind = |s: &str| s.parse::<PhaseSourceKind>().unwrap();
+        assert_eq!(PhaseSourceSpec::resolve(None, None).unwrap(), None);
+        assert_eq!(
+            PhaseSourceSpec::resolve(Some(kind("tracker")), None).unwrap(),
+            Some(PhaseSourceSpec::Tracker)
+        );
+        // A directory without detector.json is refused, by name.
+        let err = PhaseSourceSpec::resolve(None, Some(&dir)).unwrap_err().to_string();
+        assert!(err.contains(&dir.display().to_string()) && err.contains(DETECTOR_META), "{err}");
+        std::fs::write(dir.join(DETECTOR_META), "{}").unwrap();
+        assert_eq!(
+            PhaseSourceSpec::resolve(None, Some(&dir)).unwrap(),
+            Some(PhaseSourceSpec::Learned(dir.clone()))
+        );
+        assert_eq!(
+            PhaseSourceSpec::resolve(Some(kind("hybrid")), Some(&dir)).unwrap(),
+            Some(PhaseSourceSpec::Hybrid(dir.clone()))
+        );
+        assert!(PhaseSourceSpec::resolve(Some(kind("learned")), None).is_err());
+        let err = "oracle".parse::<PhaseSourceKind>().unwrap_err().to_string();
+        assert!(err.contains("`oracle`") && err.contains("`hybrid`"), "{err}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

@@ -7,21 +7,40 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use wiresort_env::{EnvConfig, ObsLayout};
 use wiresort_eval::{Actor, EvalError};
+use wiresort_policy::{PhaseSourceKind, PhaseSourceSpec};
 
 use crate::env::parse_config;
-use crate::errors::{message, path_error};
+use crate::errors::{message, path_error, value_error};
 
-/// The task a run dir was trained on, and its policy on the CPU (MLP-BC, DPFM-BC or an RL run).
-fn load(dir: &Path) -> PyResult<(EnvConfig, Box<dyn wiresort_policy::Policy>)> {
+/// The phase source that `phase_source` (`"tracker"`, `"learned"`, `"hybrid"` or `None`) and
+/// `phase_model` (a `wiresort train phase` run dir) name, as `eval --phase-source --phase-model`.
+fn phase_spec(phase_source: Option<&str>, phase_model: Option<&Path>) -> PyResult<Option<PhaseSourceSpec>> {
+    let kind = phase_source.map(str::parse::<PhaseSourceKind>).transpose().map_err(value_error)?;
+    PhaseSourceSpec::resolve(kind, phase_model).map_err(|e| match phase_model {
+        Some(d) => path_error(d, e),
+        None => value_error(e),
+    })
+}
+
+/// The task a run dir was trained on, and its policy on the CPU (MLP-BC, DPFM-BC or an RL run)
+/// with its phase context from `phase` (`None`: the policy's own).
+fn load(
+    dir: &Path,
+    phase: Option<&PhaseSourceSpec>,
+) -> PyResult<(EnvConfig, Box<dyn wiresort_policy::Policy>)> {
     let task = wiresort_rl::policy::run_task(dir).map_err(|e| path_error(dir, e))?;
-    let policy = wiresort_rl::policy::load_any(dir, tch::Device::Cpu, &ObsLayout::for_config(&task))
+    let mut policy = wiresort_rl::policy::load_any(dir, tch::Device::Cpu, &ObsLayout::for_config(&task))
         .map_err(|e| path_error(dir, e))?;
+    if let Some(source) = phase {
+        policy.set_phase_source(source).map_err(value_error)?;
+    }
     Ok((task, policy))
 }
 
 /// A trained checkpoint (a `train bc|dpfm|residual|sac` run dir) as a policy: `act(obs)` per
 /// control step, `reset(seed)` at each episode start (it seeds DPFM's sampling noise and clears
-/// the phase tracker and queued action chunks).
+/// the phase tracker or detector and queued action chunks). An `obs+phase` policy takes its phase
+/// context from `phase_source` / `phase_model` as `wiresort eval` does.
 #[pyclass(module = "wiresort._native", unsendable)]
 pub struct Policy {
     dir: PathBuf,
@@ -31,11 +50,14 @@ pub struct Policy {
 
 #[pymethods]
 impl Policy {
-    /// Loads the checkpoint in the directory `path`.
+    /// Loads the checkpoint in the directory `path`, with the phase source `phase_source`
+    /// (`tracker|learned|hybrid`) and detector `phase_model` (given alone it implies `learned`).
     #[new]
-    fn new(path: PathBuf) -> PyResult<Self> {
+    #[pyo3(signature = (path, phase_source = None, phase_model = None))]
+    fn new(path: PathBuf, phase_source: Option<&str>, phase_model: Option<PathBuf>) -> PyResult<Self> {
         tch::set_num_threads(1);
-        let (task, inner) = load(&path)?;
+        let phase = phase_spec(phase_source, phase_model.as_deref())?;
+        let (task, inner) = load(&path, phase.as_ref())?;
         Ok(Self { dir: path, task, inner })
     }
 
@@ -76,12 +98,14 @@ impl Policy {
     }
 }
 
-/// Evaluates the checkpoint in `path` as `wiresort eval --checkpoint PATH` does: `episodes`
-/// held-out episodes with evaluation seed `seed` on `workers` threads (0: one per core), on the
-/// task it was trained on or on `config_json` (which must give the same observations). Returns
-/// the report as JSON (`success_rate`, `per_episode`, …). The GIL is released while it runs.
+/// Evaluates the checkpoint in `path` as `wiresort eval --checkpoint PATH [--phase-source S]
+/// [--phase-model D]` does: `episodes` held-out episodes with evaluation seed `seed` on
+/// `workers` threads (0: one per core), on the task it was trained on or on `config_json` (which
+/// must give the same observations). Returns the report as JSON (`success_rate`,
+/// `per_episode`, …). The GIL is released while it runs.
 #[pyfunction]
-#[pyo3(signature = (path, episodes = 100, seed = 1000, workers = 0, config_json = None))]
+#[pyo3(signature = (path, episodes = 100, seed = 1000, workers = 0, config_json = None, phase_source = None, phase_model = None))]
+#[allow(clippy::too_many_arguments)]
 pub fn evaluate(
     py: Python<'_>,
     path: PathBuf,
@@ -89,7 +113,10 @@ pub fn evaluate(
     seed: u64,
     workers: usize,
     config_json: Option<&str>,
+    phase_source: Option<&str>,
+    phase_model: Option<PathBuf>,
 ) -> PyResult<String> {
+    let phase = phase_spec(phase_source, phase_model.as_deref())?;
     let trained = wiresort_rl::policy::run_task(&path).map_err(|e| path_error(&path, e))?;
     let env_cfg = match config_json {
         Some(text) => {
@@ -111,8 +138,11 @@ pub fn evaluate(
     tch::set_num_threads(1);
     let make_actor = || -> Result<Actor, EvalError> {
         let layout = ObsLayout::for_config(&env_cfg);
-        let p = wiresort_rl::policy::load_any(&path, tch::Device::Cpu, &layout)
+        let mut p = wiresort_rl::policy::load_any(&path, tch::Device::Cpu, &layout)
             .map_err(|e| EvalError::Setup(e.to_string()))?;
+        if let Some(source) = &phase {
+            p.set_phase_source(source)?;
+        }
         Ok(Actor::Learned(p))
     };
     let report = py

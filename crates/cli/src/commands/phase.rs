@@ -10,7 +10,8 @@ use wiresort_dataset::DemoFile;
 use wiresort_oracle::{OracleConfig, OrderMode, Phase, PhaseTracker};
 use wiresort_policy::phase_detector::PhaseAccuracy;
 use wiresort_policy::{
-    PhaseArch, PhaseNetConfig, PhaseSource, PhaseSourceSpec, PhaseTrainConfig, TrainConfig, train_phase,
+    PhaseArch, PhaseNetConfig, PhaseSource, PhaseSourceKind, PhaseSourceSpec, PhaseTrainConfig, TrainConfig,
+    train_phase,
 };
 
 use super::learn::{DeviceArg, RunDir};
@@ -250,25 +251,12 @@ pub struct PhaseSourceArgs {
 impl PhaseSourceArgs {
     /// The source asked for (`None`: the policy's own, i.e. the tracker or an attached detector).
     pub fn spec(&self) -> Result<Option<PhaseSourceSpec>> {
-        Ok(match (self.phase_source, &self.phase_model) {
-            (None, None) => None,
-            (Some(PhaseSourceArg::Tracker), None) => Some(PhaseSourceSpec::Tracker),
-            // The detector is then only watched (`eval --phase-audit`).
-            (Some(PhaseSourceArg::Tracker), Some(_)) => Some(PhaseSourceSpec::Tracker),
-            (_, Some(d)) => {
-                if !d.join(wiresort_policy::phase_detector::DETECTOR_META).is_file() {
-                    anyhow::bail!(
-                        "--phase-model {}: no {} there (train one with `wiresort train phase`)",
-                        d.display(),
-                        wiresort_policy::phase_detector::DETECTOR_META
-                    );
-                }
-                Some(match self.phase_source {
-                    Some(PhaseSourceArg::Hybrid) => PhaseSourceSpec::Hybrid(d.clone()),
-                    _ => PhaseSourceSpec::Learned(d.clone()),
-                })
-            }
-            (Some(_), None) => anyhow::bail!("--phase-source learned|hybrid needs --phase-model RUN_DIR"),
-        })
+        let kind = self.phase_source.map(|k| match k {
+            PhaseSourceArg::Tracker => PhaseSourceKind::Tracker,
+            PhaseSourceArg::Learned => PhaseSourceKind::Learned,
+            PhaseSourceArg::Hybrid => PhaseSourceKind::Hybrid,
+        });
+        PhaseSourceSpec::resolve(kind, self.phase_model.as_deref())
+            .map_err(|e| anyhow::anyhow!("--phase-model: {e}"))
     }
 }

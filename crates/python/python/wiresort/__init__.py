@@ -165,12 +165,26 @@ class Policy:
     """A checkpoint of ``wiresort train bc|dpfm|residual|sac`` (its run directory) as a policy.
 
     ``act(obs)`` gives the action for one observation (call once per control step, in order);
-    ``reset(seed)`` starts an episode (seeds DPFM's sampling noise, clears the phase tracker and
-    queued action chunks). ``config`` is the task it was trained on.
+    ``reset(seed)`` starts an episode (seeds DPFM's sampling noise, clears the phase tracker or
+    detector and queued action chunks). ``config`` is the task it was trained on.
+
+    An ``obs+phase`` policy takes its (phase, active object) context from the heuristic tracker
+    unless told otherwise, as ``wiresort eval`` does: ``phase_model`` is a ``wiresort train
+    phase`` run directory (given alone it implies ``phase_source="learned"``), ``phase_source``
+    one of ``"tracker"``, ``"learned"``, ``"hybrid"`` (the tracker's phase, the detector's
+    active object). An RL run whose base carries a detector uses it unless told ``"tracker"``.
     """
 
-    def __init__(self, path: str | os.PathLike):
-        self._native = _native.Policy(os.fspath(path))
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        *,
+        phase_source: str | None = None,
+        phase_model: str | os.PathLike | None = None,
+    ):
+        self.phase_source = phase_source
+        self.phase_model = None if phase_model is None else os.fspath(phase_model)
+        self._native = _native.Policy(os.fspath(path), phase_source, self.phase_model)
         self.path = os.fspath(path)
         self.config: dict = json.loads(self._native.config_json())
 
@@ -188,7 +202,12 @@ class Policy:
         return WireSortEnv(config=self.config, **kwargs)
 
     def __repr__(self) -> str:
-        return f"wiresort.Policy({self.path!r}, task={self.config['task']!r}, objects={self.config['sticks']})"
+        phase = "" if self.phase_model is None and self.phase_source is None else (
+            f", phase_source={self.phase_source!r}, phase_model={self.phase_model!r}"
+        )
+        # The stick task's config leaves its (default) task name out.
+        task = self.config.get("task", "sticks")
+        return f"wiresort.Policy({self.path!r}, task={task!r}, objects={self.config['sticks']}{phase})"
 
 
 def evaluate(
@@ -201,8 +220,9 @@ def evaluate(
 ) -> dict:
     """Success rate and returns over ``episodes`` held-out episodes with evaluation seed ``seed``.
 
-    A :class:`Policy` is evaluated by the Rust evaluator, in parallel on ``workers`` threads:
-    the same numbers as ``wiresort eval --checkpoint DIR --episodes E --seed S``. Any other
+    A :class:`Policy` is evaluated by the Rust evaluator, in parallel on ``workers`` threads,
+    with its phase source: the same numbers as ``wiresort eval --checkpoint DIR --episodes E
+    --seed S [--phase-source …] [--phase-model …]``. Any other
     callable ``obs -> action`` (an SB3 model's ``predict`` wrapped, say) runs in a Python loop
     over the same reset seeds on ``env`` (required then). Returns ``success_rate``,
     ``return_mean``, ``return_std``, ``length_mean``, ``episodes``, ``seed``,
@@ -210,7 +230,11 @@ def evaluate(
     """
     if isinstance(policy, Policy):
         cfg = None if env is None else json.dumps(getattr(env, "unwrapped", env).config)
-        return json.loads(_native.evaluate(policy.path, int(episodes), int(seed), int(workers), cfg))
+        return json.loads(
+            _native.evaluate(
+                policy.path, int(episodes), int(seed), int(workers), cfg, policy.phase_source, policy.phase_model
+            )
+        )
     if env is None:
         raise ValueError("evaluating a Python callable needs env=")
     return _evaluate_loop(policy, env, episodes, seed)
