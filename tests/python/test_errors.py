@@ -91,6 +91,8 @@ def test_a_phase_source_names_a_real_detector_for_a_phase_policy(tmp_path, root)
         wiresort.Policy(run, phase_source="oracle")
     with pytest.raises(ValueError, match="need a detector"):
         wiresort.Policy(run, phase_source="learned")
+    with pytest.raises(ValueError, match="the detector would not be used"):
+        wiresort.Policy(run, phase_source="tracker", phase_model=detector)
     with pytest.raises(FileNotFoundError, match="nowhere"):
         wiresort.Policy(run, phase_model=tmp_path / "nowhere")
     with pytest.raises(ValueError, match="no detector.json there"):

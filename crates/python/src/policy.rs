@@ -16,6 +16,12 @@ use crate::errors::{message, path_error, value_error};
 /// `phase_model` (a `wiresort train phase` run dir) name, as `eval --phase-source --phase-model`.
 fn phase_spec(phase_source: Option<&str>, phase_model: Option<&Path>) -> PyResult<Option<PhaseSourceSpec>> {
     let kind = phase_source.map(str::parse::<PhaseSourceKind>).transpose().map_err(value_error)?;
+    if let (Some(PhaseSourceKind::Tracker), Some(d)) = (kind, phase_model) {
+        return Err(PyValueError::new_err(format!(
+            "phase_source='tracker' with phase_model {}: the detector would not be used (leave one out)",
+            d.display()
+        )));
+    }
     PhaseSourceSpec::resolve(kind, phase_model).map_err(|e| match phase_model {
         Some(d) => path_error(d, e),
         None => value_error(e),
