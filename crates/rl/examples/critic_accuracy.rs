@@ -17,10 +17,14 @@ fn main() {
     let dir = PathBuf::from(a.first().expect("RUN_DIR"));
     let episodes: usize = a.get(1).map_or(20, |s| s.parse().expect("EPISODES"));
     let eval_seed: u64 = a.get(2).map_or(1000, |s| s.parse().expect("EVAL_SEED"));
+    let path = dir.join("config.json");
     let config: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("config.json")).expect("config.json"))
-            .expect("json");
-    let gamma = config["rl"]["gamma"].as_f64().expect("rl.gamma");
+        serde_json::from_str(&std::fs::read_to_string(&path).expect("config.json"))
+            .expect("config.json: JSON");
+    // The run's RL config, typed (unknown fields are errors, as for the trainer).
+    let rl: wiresort_rl::RlConfig =
+        serde_json::from_value(config["rl"].clone()).expect("config.json: field `rl`");
+    let gamma = rl.gamma;
     let env = wiresort_rl::policy::run_task(&dir).expect("run dir");
     // [successful, failed]: (steps, Σq, Σg, Σ(q−g)², Σadvantage, episodes)
     let mut acc = [(0usize, 0.0, 0.0, 0.0, 0.0, 0usize); 2];
