@@ -55,7 +55,8 @@ pub struct OracleConfig {
     /// Largest slide (m) of the grasp point along a stick's axis away from its centre, used when
     /// the open fingers would otherwise come down on another stick (`grasp_point`); 0 grasps at
     /// the centre (the study's expert, and the default for N ≤ 2). For wires: how far along the
-    /// end's straight last segment the grasp may slide off the teeth of a solid comb.
+    /// wire (its straight last segment, then its body behind it) the grasp may slide off the
+    /// teeth of a solid comb.
     pub grasp_slide: f64,
     /// Finger opening (m) to descend with where the full opening (`open_width`) finds no grasp
     /// point clear of the other sticks; 0 never narrows.
@@ -90,25 +91,34 @@ impl OracleConfig {
                 Self { grasp_slide: 0.06, crowded_open_width: 0.04, ..Self::default() }
             }
             wiresort_env::TaskKind::Sticks => Self::default(),
-            wiresort_env::TaskKind::Cables => Self {
-                hover_height: 0.05,
-                grasp_height: 0.0032,
-                carry_height: 0.06,
-                place_clearance: 0.002,
-                retreat_height: 0.06,
-                align_xy_tol: 0.004,
-                descend_z_tol: 0.0015,
-                place_xy_tol: 0.006,
-                // The pads touch a wire of diameter d at an opening of d + 1 mm.
-                grasp_width_margin: 0.0015,
-                carry_speed: 0.4,
-                recheck_placed: true,
-                open_width: 0.016,
-                // Along the straight end segment, off the teeth of a solid comb (the default
-                // from N = 3 on; N ≤ 2 keep the drawn comb, and their datasets their bytes).
-                grasp_slide: if env.cable_task().comb == wiresort_env::Comb::Solid { 0.02 } else { 0.0 },
-                ..Self::default()
-            },
+            wiresort_env::TaskKind::Cables => {
+                let solid = env.cable_task().comb == wiresort_env::Comb::Solid;
+                Self {
+                    hover_height: 0.05,
+                    grasp_height: 0.0032,
+                    carry_height: 0.06,
+                    place_clearance: 0.002,
+                    retreat_height: 0.06,
+                    align_xy_tol: 0.004,
+                    descend_z_tol: 0.0015,
+                    place_xy_tol: 0.006,
+                    // The pads touch a wire of diameter d at an opening of d + 1 mm.
+                    grasp_width_margin: 0.0015,
+                    // Over the solid comb (N ≥ 3) faster: twice the gain (the OSC reaches about a
+                    // quarter of a commanded step, so the P-controller's tail dominated descents
+                    // and placing) and 1.5× the carry speed, which leaves the time that re-seating
+                    // an end knocked out of its slot takes (docs/results.md, "A faster expert").
+                    pos_gain: if solid { 24.0 } else { 12.0 },
+                    carry_speed: if solid { 0.6 } else { 0.4 },
+                    recheck_placed: true,
+                    open_width: 0.016,
+                    // Along the wire, off the teeth of a solid comb (the default from N = 3 on;
+                    // N ≤ 2 keep the drawn comb, and their datasets their bytes): up to 8 cm
+                    // back along the body, behind the teeth for an end dragged among them.
+                    grasp_slide: if solid { 0.08 } else { 0.0 },
+                    ..Self::default()
+                }
+            }
         }
     }
 }

@@ -13,7 +13,7 @@ use wiresort_sim::mjcf::TABLE_TOP_Z;
 use wiresort_sim::rotation::wrap_half_pi;
 
 use crate::config::OracleConfig;
-use crate::grasp_point::{GraspChoice, axis, choose_grasp, point_on};
+use crate::grasp_point::{GraspChoice, axis, choose_grasp, grasp_pose};
 use crate::phase::Phase;
 use crate::view::TaskView;
 
@@ -125,7 +125,8 @@ impl PhaseMachine {
             home - wrap_pi(v.goal_yaws[s] - v.sticks[s].yaw)
         };
         let reference = self.grasp_ref.unwrap_or(first);
-        reference + wrap_half_pi(v.sticks[s].yaw + FRAC_PI_2 - reference)
+        let yaw = grasp_pose(v, s, self.grasp_choice(v, s).offset).1;
+        reference + wrap_half_pi(yaw + FRAC_PI_2 - reference)
     }
 
     /// Remaining yaw error (rad) of the grasp alignment for stick `s`.
@@ -137,7 +138,7 @@ impl PhaseMachine {
     /// or slid along it clear of the other sticks (`OracleConfig::grasp_slide`; chosen once per
     /// approach for the active stick).
     pub fn grasp_point(&self, v: &TaskView, s: usize) -> [f64; 3] {
-        point_on(v, s, self.grasp_choice(v, s).offset)
+        grasp_pose(v, s, self.grasp_choice(v, s).offset).0
     }
 
     /// Finger opening (m) to approach and descend on the active stick with: `open_width`, or
@@ -160,6 +161,14 @@ impl PhaseMachine {
                 choose_grasp(v, s, c.grasp_slide, openings)
             }
         }
+    }
+
+    /// Chooses the active object's grasp (point and opening) and the heading to grasp it with,
+    /// at the start of an approach.
+    fn plan_grasp(&mut self, v: &TaskView) {
+        let s = self.active;
+        self.grasp = Some(self.grasp_choice(v, s));
+        self.grasp_ref = Some(self.grasp_heading(v, s));
     }
 
     fn next_stick(&self, v: &TaskView) -> Option<usize> {
@@ -296,19 +305,15 @@ impl PhaseMachine {
             self.grasp_ref = None;
             self.grasp = None;
         }
-        if self.grasp_ref.is_none() {
-            self.grasp_ref = Some(self.grasp_heading(v, self.active));
-        }
-        if self.grasp.is_none() {
-            self.grasp = Some(self.grasp_choice(v, self.active));
+        if self.grasp.is_none() || self.grasp_ref.is_none() {
+            self.plan_grasp(v);
         }
         if self.cfg.resync
             && let Some(p) = self.resynced(v)
         {
             self.enter(p);
             if p == Phase::Approach {
-                self.grasp_ref = Some(self.grasp_heading(v, self.active));
-                self.grasp = Some(self.grasp_choice(v, self.active));
+                self.plan_grasp(v);
             }
         }
         let c = &self.cfg;

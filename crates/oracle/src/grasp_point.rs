@@ -29,11 +29,14 @@ const MARGIN: f64 = 0.01;
 const STEP: f64 = 0.01;
 /// Points sampled along each other stick's axis for the distance test.
 const SAMPLES: usize = 41;
-/// Where along a wire's last segment (m from the usual grasp point, + towards the tip) its
-/// grasp may slide, in the order tried: the last of the chain's 4.4 cm segments is straight
-/// from 4.4 cm before the tip to the tip, so every one of these points lies on it and holds the
-/// end as rigidly as the usual one; +8 mm leaves the pads 1.2 cm of wire before the tip.
-const WIRE_OFFSETS: [f64; 4] = [0.0, -0.01, 0.008, -0.02];
+/// Where along a wire (m from the usual grasp point, + towards the tip) its grasp may slide, in
+/// the order tried. The first four lie on the chain's last 4.4 cm segment, straight from 4.4 cm
+/// before the tip to the tip, and hold the end as rigidly as the usual point; +8 mm leaves the
+/// pads 1.2 cm of wire before the tip. The rest lie on the body behind it ([`grasp_pose`]): an
+/// end dragged among the teeth (a neighbour's carry pulls a seated wire back by 1–5 cm, or drags
+/// a loose end across the comb) is reached only behind them, and carried by its body
+/// (docs/results.md, "Behind the teeth").
+const WIRE_OFFSETS: [f64; 10] = [0.0, -0.01, 0.008, -0.02, -0.03, -0.04, -0.05, -0.06, -0.07, -0.08];
 /// Free space (m) kept between the fingers' footprint and a comb tooth: the fingers come down
 /// 1 cm in front of the teeth at the usual grasp point of a seated wire, so the sticks' margin
 /// would never clear them.
@@ -83,12 +86,17 @@ fn clearance(v: &TaskView, s: usize, u: f64, opening: f64) -> f64 {
 /// the fingers push a wire aside where a tooth stops them (and in a crowd of ends no point of a
 /// wire's last segment clears the 8.8 cm-wide footprint of [`clearance`]; docs/results.md).
 fn tooth_clearance(v: &TaskView, s: usize, u: f64, opening: f64) -> f64 {
+    let (g, yaw) = grasp_pose(v, s, u);
+    footprint_tooth_clearance(v, g, [yaw.cos(), yaw.sin()], opening)
+}
+
+/// [`tooth_clearance`] of the footprint of fingers closing across the unit direction `a` at the
+/// point `g`.
+fn footprint_tooth_clearance(v: &TaskView, g: [f64; 3], a: [f64; 2], opening: f64) -> f64 {
     if !v.geometry.solid_teeth {
         return f64::INFINITY;
     }
-    let a = axis(v, s);
     let n = [-a[1], a[0]];
-    let g = point_on(v, s, u);
     let half_along = FINGER_HALF_WIDTH + TOOTH_MARGIN;
     let half_across = opening.min(MAX_OPENING) / 2.0 + FINGER_OUTSIDE + TOOTH_MARGIN;
     let mut best = f64::INFINITY;
@@ -161,8 +169,10 @@ pub fn choose_grasp(v: &TaskView, s: usize, slide: f64, openings: &[f64]) -> Gra
 }
 
 /// The grasp of wire `s`: the first of [`WIRE_OFFSETS`] within ±`slide` (for each opening of
-/// `openings`, widest first) whose footprint clears the comb's teeth, else the one with the most
-/// clearance.
+/// `openings`, widest first) whose footprint clears the comb's teeth, else the one on the end's
+/// last segment with the most clearance. A point behind the end is taken only where, besides,
+/// no other wire lies between the fingers: there they would lift the wire by its body, and a
+/// second wire with it.
 fn choose_wire_grasp(v: &TaskView, s: usize, slide: f64, openings: &[f64]) -> GraspChoice {
     // `axis` orients a wire's heading as it does a stick's: the sign turns "towards the tip"
     // into an offset along it.
@@ -174,10 +184,11 @@ fn choose_wire_grasp(v: &TaskView, s: usize, slide: f64, openings: &[f64]) -> Gr
         for u in WIRE_OFFSETS.into_iter().filter(|u| u.abs() <= slide + 1e-12) {
             let choice = GraspChoice { offset: towards_tip * u, opening };
             let free = tooth_clearance(v, s, choice.offset, opening);
-            if free >= 0.0 {
+            let on_end = u.abs() <= GRASP_FROM_TIP + 1e-12;
+            if free >= 0.0 && (on_end || other_wires_clearance(v, s, choice.offset, opening) >= 0.0) {
                 return choice;
             }
-            if best.is_none_or(|(f, _)| free > f) {
+            if on_end && best.is_none_or(|(f, _)| free > f) {
                 best = Some((free, choice));
             }
         }
@@ -186,6 +197,74 @@ fn choose_wire_grasp(v: &TaskView, s: usize, slide: f64, openings: &[f64]) -> Gr
         GraspChoice { offset: 0.0, opening: openings.first().copied().unwrap_or(MAX_OPENING) },
         |(_, c)| c,
     )
+}
+
+/// Distance (m) between the gap of the open fingers when grasping wire `s` at offset `u` (where
+/// they would close on a wire too; one under a finger is pushed aside) and the nearest other
+/// wire's surface (negative: they overlap), each wire's centre line ([`TaskView::bodies`])
+/// sampled every 5 mm; infinite without centre lines.
+fn other_wires_clearance(v: &TaskView, s: usize, u: f64, opening: f64) -> f64 {
+    let (g, yaw) = grasp_pose(v, s, u);
+    let (a, radius) = ([yaw.cos(), yaw.sin()], v.geometry.diameter / 2.0);
+    let n = [-a[1], a[0]];
+    let half_along = FINGER_HALF_WIDTH;
+    let half_across = opening.min(MAX_OPENING) / 2.0;
+    let mut best = f64::INFINITY;
+    for (_, body) in v.bodies.iter().enumerate().filter(|&(j, _)| j != s) {
+        for pair in body.windows(2) {
+            let (p, q) = (pair[0], pair[1]);
+            let samples = (((q[0] - p[0]).hypot(q[1] - p[1])) / 0.005).ceil().max(1.0) as usize;
+            for k in 0..=samples {
+                let t = k as f64 / samples as f64;
+                let d = [p[0] + t * (q[0] - p[0]) - g[0], p[1] + t * (q[1] - p[1]) - g[1]];
+                let dx = ((d[0] * a[0] + d[1] * a[1]).abs() - half_along).max(0.0);
+                let dy = ((d[0] * n[0] + d[1] * n[1]).abs() - half_across).max(0.0);
+                best = best.min((dx * dx + dy * dy).sqrt() - radius);
+            }
+        }
+    }
+    best
+}
+
+/// The point `arc` (m) before the tip along the centre line `body` (points towards the tip, the
+/// tip last), and the line's heading there, towards the tip (rad); `None` if the line is
+/// shorter.
+pub fn body_point(body: &[[f64; 3]], arc: f64) -> Option<([f64; 3], f64)> {
+    let mut left = arc;
+    for pair in body.windows(2).rev() {
+        let (p, q) = (pair[0], pair[1]);
+        let d = [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
+        let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        if len > 1e-9 && left <= len {
+            let t = left / len;
+            return Some(([q[0] - t * d[0], q[1] - t * d[1], q[2] - t * d[2]], d[1].atan2(d[0])));
+        }
+        left -= len;
+    }
+    None
+}
+
+/// Where the fingers close on object `s` at offset `u` along its axis (m, world; the axis'
+/// height) and the object's heading there (rad). A stick's axis and heading, or a wire end's
+/// straight last segment; behind that segment, the point `GRASP_FROM_TIP - u` before the tip
+/// on the wire's centre line ([`TaskView::bodies`]; its heading there, towards the tip), where
+/// the view has one.
+pub fn grasp_pose(v: &TaskView, s: usize, u: f64) -> ([f64; 3], f64) {
+    let line = (point_on(v, s, u), v.sticks[s].yaw);
+    let body = match v.bodies.get(s) {
+        Some(b) if b.len() >= 2 && v.geometry.half_length <= 0.0 => b,
+        _ => return line,
+    };
+    // `axis` may point either way along the end: the offset towards the tip.
+    let a = axis(v, s);
+    let (sin, cos) = v.sticks[s].yaw.sin_cos();
+    let towards_tip = if a[0] * cos + a[1] * sin >= 0.0 { u } else { -u };
+    let (p, q) = (body[body.len() - 2], body[body.len() - 1]);
+    let last = ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2)).sqrt();
+    if towards_tip >= GRASP_FROM_TIP - last - 1e-9 {
+        return line;
+    }
+    body_point(body, GRASP_FROM_TIP - towards_tip).unwrap_or(line)
 }
 
 /// The point of stick `s` at offset `u` along its axis (m, world; the centre's height).
@@ -199,6 +278,7 @@ pub fn point_on(v: &TaskView, s: usize, u: f64) -> [f64; 3] {
 mod tests {
     use super::*;
     use crate::view::{ObjectGeometry, StickView};
+    use std::f64::consts::FRAC_PI_2;
 
     fn view(sticks: &[([f64; 2], f64)]) -> TaskView {
         TaskView {
@@ -217,6 +297,7 @@ mod tests {
                 yaw_tol: 0.1,
                 solid_teeth: false,
             },
+            bodies: vec![],
         }
     }
 
@@ -291,15 +372,76 @@ mod tests {
         let u = choose_grasp(&flipped, 0, 0.02, &[0.016]).offset;
         let (p, q) = (point_on(&flipped, 0, u), point_on(&pulled, 0, 0.008));
         assert!((p[0] + q[0]).abs() < 1e-12 && (p[1] + q[1]).abs() < 1e-12, "{p:?} {q:?}");
-        // Pulled back 1.3 cm, no point clears them: the one with the most clearance (0.5 mm short).
+        // Pulled back 1.3 cm, no point of the last segment clears them: the one with the most
+        // clearance (0.5 mm short) ...
         let deep = wire(0.013, 0.0);
-        assert!(WIRE_OFFSETS.iter().all(|&u| tooth_clearance(&deep, 0, u, 0.016) < 0.0));
+        let on_segment = WIRE_OFFSETS.iter().filter(|u| u.abs() <= 0.02);
+        assert!(on_segment.clone().all(|&u| tooth_clearance(&deep, 0, u, 0.016) < 0.0));
         assert_eq!(choose_grasp(&deep, 0, 0.02, &[0.016]).offset, 0.008);
+        // ... unless the grasp may go behind the teeth (here, without a centre line, on the end's
+        // line): 5 cm back.
+        assert!(tooth_clearance(&deep, 0, -0.04, 0.016) < 0.0);
+        assert_eq!(choose_grasp(&deep, 0, 0.05, &[0.016]).offset, -0.05);
+        // Pulled back 3 cm: 3 cm back is behind them already.
+        assert_eq!(choose_grasp(&wire(0.03, 0.0), 0, 0.05, &[0.016]).offset, -0.03);
         // Without slides or without teeth, the usual grasp point.
         assert_eq!(choose_grasp(&pulled, 0, 0.0, &[0.016]).offset, 0.0);
         let mut drawn = wire(0.012, 0.0);
         drawn.geometry.solid_teeth = false;
         assert_eq!(choose_grasp(&drawn, 0, 0.02, &[0.016]).offset, 0.0);
+    }
+
+    #[test]
+    fn body_point_walks_back_from_the_tip_along_the_centre_line() {
+        let body = [[-0.1, 0.0, 0.8], [0.0, 0.0, 0.8], [0.0, 0.05, 0.8]];
+        let (p, yaw) = body_point(&body, 0.0).unwrap();
+        assert!((p[1] - 0.05).abs() < 1e-12 && (yaw - FRAC_PI_2).abs() < 1e-12);
+        let (p, yaw) = body_point(&body, 0.08).unwrap();
+        assert!((p[0] + 0.03).abs() < 1e-12 && p[1].abs() < 1e-12 && yaw.abs() < 1e-12, "{p:?} {yaw}");
+        assert!(body_point(&body, 0.16).is_none(), "beyond the clamp end");
+    }
+
+    #[test]
+    fn an_end_lying_across_the_teeth_is_grasped_on_its_body_behind_them_clear_of_other_wires() {
+        // Wire 0's place at the origin, heading +x: its teeth lie 2–4 cm behind its grasp goal
+        // (the origin). Its end crosses them at 0.6 rad, its grasp point 3 cm back; behind the
+        // last segment the body runs straight along −x.
+        let end_yaw: f64 = 0.6;
+        let grasp = [-0.03, 0.0];
+        let dir = [end_yaw.cos(), end_yaw.sin()];
+        let tip = [grasp[0] + GRASP_FROM_TIP * dir[0], grasp[1] + GRASP_FROM_TIP * dir[1], 0.8];
+        let joint = [tip[0] - 0.044 * dir[0], tip[1] - 0.044 * dir[1], 0.8];
+        let mut body: Vec<[f64; 3]> =
+            (1..=5).rev().map(|k| [joint[0] - 0.044 * k as f64, joint[1], 0.8]).collect();
+        body.extend([joint, tip]);
+        let mut v = view(&[(grasp, end_yaw), ([0.0, 0.3], 0.0)]);
+        v.geometry.half_length = 0.0;
+        v.geometry.diameter = 0.0028;
+        v.geometry.solid_teeth = true;
+        v.goals = vec![[0.0, 0.0, 0.8], [0.0, 0.3, 0.8]];
+        v.goal_yaws = vec![0.0, 0.0];
+        v.bodies = vec![body.clone(), vec![[-0.2, 0.3, 0.8], [0.0, 0.3, 0.8]]];
+        let on_end = WIRE_OFFSETS.iter().filter(|u| u.abs() <= GRASP_FROM_TIP);
+        assert!(
+            on_end.clone().all(|&u| tooth_clearance(&v, 0, u, 0.016) < 0.0),
+            "the end is among the teeth"
+        );
+        let c = choose_grasp(&v, 0, 0.08, &[0.016]);
+        assert!(tooth_clearance(&v, 0, c.offset, 0.016) >= 0.0, "{c:?}");
+        let (p, yaw) = grasp_pose(&v, 0, c.offset);
+        assert!((p[1] - joint[1]).abs() < 1e-9 && p[0] < joint[0], "on the straight body: {p:?}");
+        assert!(yaw.abs() < 1e-9, "the fingers close across the body there: {yaw}");
+        // Another wire through the gap between the fingers at that point: the next point clear
+        // of it and of the teeth.
+        v.bodies[1] = vec![[p[0], -0.2, 0.8], [p[0], 0.2, 0.8]];
+        let d = choose_grasp(&v, 0, 0.08, &[0.016]);
+        assert!(d.offset < c.offset, "{d:?} after {c:?}");
+        assert!(
+            other_wires_clearance(&v, 0, d.offset, 0.016) >= 0.0
+                && tooth_clearance(&v, 0, d.offset, 0.016) >= 0.0
+        );
+        // With slides no longer than the end's, nothing behind it is tried.
+        assert!(choose_grasp(&v, 0, 0.02, &[0.016]).offset.abs() <= GRASP_FROM_TIP);
     }
 
     #[test]

@@ -108,6 +108,10 @@ pub struct TaskView {
     pub goal_yaws: Vec<f64>,
     /// The kind of object.
     pub geometry: ObjectGeometry,
+    /// Every wire's centre line, its points from the clamp towards the tip, the tip last (m):
+    /// the chain's joints after the clamp exit from the simulator, the observed keypoints from an
+    /// observation (the same points with the default `keypoints` = segments); empty for sticks.
+    pub bodies: Vec<Vec<[f64; 3]>>,
 }
 
 impl TaskView {
@@ -122,6 +126,7 @@ impl TaskView {
             p.wires.iter().map(|w| wire_object(w.tip, w.tip_dir, w.slot.pos, w.slot_dir())).unzip()
         };
         let (goals, goal_yaws) = goals.into_iter().unzip();
+        let bodies = p.wires.iter().map(|w| w.polyline.iter().skip(1).copied().collect()).collect();
         Self {
             eef_pos: p.eef_pos,
             eef_mat: p.eef_mat,
@@ -130,6 +135,7 @@ impl TaskView {
             goals,
             goal_yaws,
             geometry,
+            bodies,
         }
     }
 
@@ -162,9 +168,16 @@ impl TaskView {
         let mut sticks = Vec::with_capacity(n);
         let mut goals = Vec::with_capacity(n);
         let mut goal_yaws = Vec::with_capacity(n);
+        let mut bodies = Vec::new();
         for i in 0..n {
             if layout.is_wires() {
                 let get = |name: &str| field(&format!("wire{i}_{name}")).map(arr3);
+                bodies.push(
+                    field(&format!("wire{i}_keypoints"))?
+                        .chunks_exact(3)
+                        .map(|p| [p[0], p[1], p[2]])
+                        .collect(),
+                );
                 let (s, (g, yaw)) =
                     wire_object(get("end_pos")?, get("end_dir")?, get("slot_pos")?, get("slot_dir")?);
                 sticks.push(s);
@@ -186,6 +199,7 @@ impl TaskView {
             goals,
             goal_yaws,
             geometry,
+            bodies,
         })
     }
 

@@ -201,3 +201,29 @@ fn over_a_solid_comb_a_wire_whose_carry_crosses_a_slot_is_seated_before_it() {
         assert!(checked >= 2, "N = {n}: only {checked} layouts with a sweep");
     }
 }
+
+#[test]
+fn the_machine_sees_a_wires_centre_line_alike_in_the_simulator_and_in_the_observation() {
+    // The tracker must choose the expert's grasps, and over a solid comb those may lie on the
+    // body behind the end: both views give the same centre line (the keypoints are the joints).
+    let cfg = EnvConfig::for_cables(3);
+    let geometry = wiresort_oracle::ObjectGeometry::of(&cfg);
+    let layout = wiresort_env::ObsLayout::for_config(&cfg);
+    let mut env = WireSortEnv::new(cfg.clone()).unwrap();
+    let obs = env.reset(11).unwrap();
+    let sim = wiresort_oracle::TaskView::from_privileged(&env.privileged(), geometry);
+    let seen = wiresort_oracle::TaskView::from_obs(&obs, &layout, cfg.goal_heading(), geometry).unwrap();
+    assert_eq!(sim.bodies.len(), 3);
+    for (a, b) in sim.bodies.iter().zip(&seen.bodies) {
+        assert_eq!(a.len(), cfg.cable_task().segments);
+        assert_eq!(a.len(), b.len());
+        for (p, q) in a.iter().zip(b) {
+            assert!((0..3).all(|i| (p[i] - q[i]).abs() < 1e-5), "{p:?} {q:?}");
+        }
+    }
+    // Only the solid comb's expert is the faster one: the drawn comb's (N ≤ 2) keeps its gains,
+    // and its datasets their bytes.
+    let (solid, drawn) = (OracleConfig::for_env(&cfg), OracleConfig::for_env(&EnvConfig::for_cables(2)));
+    assert!(solid.pos_gain > drawn.pos_gain && solid.carry_speed > drawn.carry_speed);
+    assert_eq!((drawn.pos_gain, drawn.carry_speed), (12.0, 0.4));
+}

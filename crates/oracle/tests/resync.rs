@@ -18,6 +18,7 @@ fn view(eef: [f64; 3], width: f64, stick_z: f64) -> TaskView {
         goals: vec![[0.3, 0.0, TABLE_TOP_Z + STICK_RADIUS]],
         goal_yaws: vec![FRAC_PI_2],
         geometry: ObjectGeometry::of(&EnvConfig::for_sticks(1)),
+        bodies: vec![],
     }
 }
 
