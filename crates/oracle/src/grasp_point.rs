@@ -35,7 +35,7 @@ const SAMPLES: usize = 41;
 /// pads 1.2 cm of wire before the tip. The rest lie on the body behind it ([`grasp_pose`]): an
 /// end dragged among the teeth (a neighbour's carry pulls a seated wire back by 1–5 cm, or drags
 /// a loose end across the comb) is reached only behind them, and carried by its body
-/// (docs/results.md, "Behind the teeth").
+/// (docs/results.md, "A faster expert, grasps behind the teeth").
 const WIRE_OFFSETS: [f64; 10] = [0.0, -0.01, 0.008, -0.02, -0.03, -0.04, -0.05, -0.06, -0.07, -0.08];
 /// Free space (m) kept between the fingers' footprint and a comb tooth: the fingers come down
 /// 1 cm in front of the teeth at the usual grasp point of a seated wire, so the sticks' margin
