@@ -13,9 +13,10 @@ use wiresort_sim::mjcf::TABLE_TOP_Z;
 use wiresort_sim::rotation::wrap_half_pi;
 
 use crate::config::OracleConfig;
-use crate::grasp_point::{GraspChoice, axis, choose_grasp, grasp_pose};
+use crate::grasp_point::{GraspChoice, axis, body_point, choose_grasp, grasp_pose};
 use crate::phase::Phase;
 use crate::view::TaskView;
+use wiresort_env::cable_layout::GRASP_FROM_TIP;
 
 /// How the machine picks the next stick.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -226,20 +227,37 @@ impl PhaseMachine {
     /// Whether object `s` lies between the fingers, closed on it: the grip site within 1 cm of
     /// its axis (horizontally, within its length) and 1.5 cm of the grasp height, the opening
     /// between half the diameter and the diameter plus the grasp margin and 2 mm.
+    ///
+    /// Over a solid comb a wire is held anywhere along the last `GRASP_FROM_TIP + grasp_slide`
+    /// of its centre line (the expert's grasps behind the end lie on the body, off the end's
+    /// line): the grip site within 1 cm of that stretch and 1.5 cm of the grasp height above its
+    /// nearest point.
     pub fn holding(&self, v: &TaskView, s: usize) -> bool {
         let (c, st, e, g) = (&self.cfg, v.sticks[s], v.eef_pos, v.geometry);
+        let w = v.gripper_width;
+        let closed_on = w > 0.5 * g.diameter && w < g.diameter + c.grasp_width_margin + 0.002;
+        if g.solid_teeth
+            && let Some(body) = v.bodies.get(s).filter(|b| b.len() >= 2)
+        {
+            let stretch = GRASP_FROM_TIP + c.grasp_slide;
+            let samples = (stretch / 0.005).ceil() as usize;
+            let near = (0..=samples)
+                .filter_map(|k| body_point(body, stretch * k as f64 / samples as f64))
+                .map(|(p, _)| (dist_xy(&e, &p), p))
+                .min_by(|x, y| x.0.total_cmp(&y.0));
+            return closed_on
+                && near.is_some_and(|(d, p)| d < 0.01 && (e[2] - (p[2] + c.grasp_height)).abs() < 0.015);
+        }
         let a = axis(v, s);
         let d = [e[0] - st.pos[0], e[1] - st.pos[1]];
         let along = (d[0] * a[0] + d[1] * a[1]).abs();
         let across = (d[0] * a[1] - d[1] * a[0]).abs();
-        let w = v.gripper_width;
         // A wire's grasp point has no extent, but its grasp may slide along the end segment.
         let reach = if g.half_length > 0.0 { g.half_length } else { c.grasp_slide };
         along <= reach + 0.01
             && across < 0.01
             && (e[2] - (st.pos[2] + c.grasp_height)).abs() < 0.015
-            && w > 0.5 * g.diameter
-            && w < g.diameter + c.grasp_width_margin + 0.002
+            && closed_on
     }
 
     /// The phase the state of the active object puts it in, where it contradicts the current

@@ -61,3 +61,37 @@ fn machine_after(first: &TaskView, then: &TaskView) -> (Phase, usize) {
     m.update(first);
     m.update(then)
 }
+
+#[test]
+fn over_a_solid_comb_a_wire_held_by_its_body_behind_the_end_is_held() {
+    // The end along +x, its last segment straight; behind it the body turns towards +y, so a
+    // grasp 6 cm back lies 2 cm off the end's line.
+    let cfg = EnvConfig::for_cables(3);
+    let oracle = OracleConfig::for_env(&cfg);
+    let geometry = ObjectGeometry::of(&cfg);
+    let z = geometry.resting_z;
+    let body = vec![[-0.15, 0.09, z], [-0.11, 0.07, z], [-0.07, 0.045, z], [-0.044, 0.0, z], [0.0, 0.0, z]];
+    let view = |grip: [f64; 3]| TaskView {
+        eef_pos: grip,
+        eef_mat: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        gripper_width: geometry.diameter + 0.001,
+        sticks: vec![wiresort_oracle::view::StickView { pos: [-0.02, 0.0, z], yaw: 0.0 }],
+        goals: vec![[0.3, 0.0, z]],
+        goal_yaws: vec![0.0],
+        geometry,
+        bodies: vec![body.clone()],
+    };
+    let m = PhaseMachine::new(oracle.clone(), StickOrder::Given(vec![0]), 1);
+    let at = |arc: f64| {
+        let (p, _) = wiresort_oracle::grasp_point::body_point(&body, arc).unwrap();
+        view([p[0], p[1], p[2] + oracle.grasp_height])
+    };
+    assert!(m.holding(&at(0.02), 0), "the usual grasp");
+    let behind = at(0.08);
+    assert!(behind.eef_pos[1] > 0.015, "off the end's line: {:?}", behind.eef_pos);
+    assert!(m.holding(&behind, 0), "on the body, within the grasp's slide");
+    assert!(!m.holding(&at(0.13), 0), "beyond the slide");
+    let mut open = at(0.08);
+    open.gripper_width = 0.016;
+    assert!(!m.holding(&open, 0), "fingers open");
+}
