@@ -44,6 +44,22 @@ const TOOTH_MARGIN: f64 = 0.003;
 /// Intervals of the points sampled along a tooth's 2 cm (4 mm apart).
 const TOOTH_SAMPLES: usize = 5;
 
+/// Horizontal distance (m) from the rectangle of half-sizes `half_along` (along the unit vector
+/// `a`) × `half_across` (along `n`, `a` turned a quarter) centred at the origin to the point `d`.
+fn outside_footprint(d: [f64; 2], a: [f64; 2], n: [f64; 2], half_along: f64, half_across: f64) -> f64 {
+    let dx = ((d[0] * a[0] + d[1] * a[1]).abs() - half_along).max(0.0);
+    let dy = ((d[0] * n[0] + d[1] * n[1]).abs() - half_across).max(0.0);
+    (dx * dx + dy * dy).sqrt()
+}
+
+/// +1 where [`axis`] points along wire (or stick) `s`'s heading, towards a wire's tip; −1 where
+/// it points the other way.
+fn towards_tip(v: &TaskView, s: usize) -> f64 {
+    let a = axis(v, s);
+    let (sin, cos) = v.sticks[s].yaw.sin_cos();
+    if a[0] * cos + a[1] * sin >= 0.0 { 1.0 } else { -1.0 }
+}
+
 /// Unit vector along stick `s`'s axis, oriented so that the same stick gives the same vector
 /// whichever of its two headings (modulo π) a view reports.
 pub(crate) fn axis(v: &TaskView, s: usize) -> [f64; 2] {
@@ -72,9 +88,7 @@ fn clearance(v: &TaskView, s: usize, u: f64, opening: f64) -> f64 {
         for k in 0..SAMPLES {
             let t = half_len * (2.0 * k as f64 / (SAMPLES - 1) as f64 - 1.0);
             let p = [other.pos[0] + t * cos - g[0], other.pos[1] + t * sin - g[1]];
-            let dx = ((p[0] * a[0] + p[1] * a[1]).abs() - half_along).max(0.0);
-            let dy = ((p[0] * n[0] + p[1] * n[1]).abs() - half_across).max(0.0);
-            best = best.min((dx * dx + dy * dy).sqrt() - radius);
+            best = best.min(outside_footprint(p, a, n, half_along, half_across) - radius);
         }
     }
     best
@@ -109,9 +123,7 @@ fn footprint_tooth_clearance(v: &TaskView, g: [f64; 3], a: [f64; 2], opening: f6
             for i in 0..=TOOTH_SAMPLES {
                 let t = TOOTH_HALF_LENGTH * (2.0 * i as f64 / TOOTH_SAMPLES as f64 - 1.0);
                 let d = [c[0] + t * cos - g[0], c[1] + t * sin - g[1]];
-                let dx = ((d[0] * a[0] + d[1] * a[1]).abs() - half_along).max(0.0);
-                let dy = ((d[0] * n[0] + d[1] * n[1]).abs() - half_across).max(0.0);
-                best = best.min((dx * dx + dy * dy).sqrt() - TOOTH_HALF_WIDTH);
+                best = best.min(outside_footprint(d, a, n, half_along, half_across) - TOOTH_HALF_WIDTH);
             }
         }
     }
@@ -176,9 +188,7 @@ pub fn choose_grasp(v: &TaskView, s: usize, slide: f64, openings: &[f64]) -> Gra
 fn choose_wire_grasp(v: &TaskView, s: usize, slide: f64, openings: &[f64]) -> GraspChoice {
     // `axis` orients a wire's heading as it does a stick's: the sign turns "towards the tip"
     // into an offset along it.
-    let a = axis(v, s);
-    let (sin, cos) = v.sticks[s].yaw.sin_cos();
-    let towards_tip = if a[0] * cos + a[1] * sin >= 0.0 { 1.0 } else { -1.0 };
+    let towards_tip = towards_tip(v, s);
     let mut best: Option<(f64, GraspChoice)> = None;
     for &opening in openings {
         for u in WIRE_OFFSETS.into_iter().filter(|u| u.abs() <= slide + 1e-12) {
@@ -210,16 +220,14 @@ fn other_wires_clearance(v: &TaskView, s: usize, u: f64, opening: f64) -> f64 {
     let half_along = FINGER_HALF_WIDTH;
     let half_across = opening.min(MAX_OPENING) / 2.0;
     let mut best = f64::INFINITY;
-    for (_, body) in v.bodies.iter().enumerate().filter(|&(j, _)| j != s) {
+    for body in v.bodies.iter().enumerate().filter(|&(j, _)| j != s).map(|(_, b)| b) {
         for pair in body.windows(2) {
             let (p, q) = (pair[0], pair[1]);
             let samples = (((q[0] - p[0]).hypot(q[1] - p[1])) / 0.005).ceil().max(1.0) as usize;
             for k in 0..=samples {
                 let t = k as f64 / samples as f64;
                 let d = [p[0] + t * (q[0] - p[0]) - g[0], p[1] + t * (q[1] - p[1]) - g[1]];
-                let dx = ((d[0] * a[0] + d[1] * a[1]).abs() - half_along).max(0.0);
-                let dy = ((d[0] * n[0] + d[1] * n[1]).abs() - half_across).max(0.0);
-                best = best.min((dx * dx + dy * dy).sqrt() - radius);
+                best = best.min(outside_footprint(d, a, n, half_along, half_across) - radius);
             }
         }
     }
@@ -256,15 +264,13 @@ pub fn grasp_pose(v: &TaskView, s: usize, u: f64) -> ([f64; 3], f64) {
         _ => return line,
     };
     // `axis` may point either way along the end: the offset towards the tip.
-    let a = axis(v, s);
-    let (sin, cos) = v.sticks[s].yaw.sin_cos();
-    let towards_tip = if a[0] * cos + a[1] * sin >= 0.0 { u } else { -u };
+    let tipward = towards_tip(v, s) * u;
     let (p, q) = (body[body.len() - 2], body[body.len() - 1]);
     let last = ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2)).sqrt();
-    if towards_tip >= GRASP_FROM_TIP - last - 1e-9 {
+    if tipward >= GRASP_FROM_TIP - last - 1e-9 {
         return line;
     }
-    body_point(body, GRASP_FROM_TIP - towards_tip).unwrap_or(line)
+    body_point(body, GRASP_FROM_TIP - tipward).unwrap_or(line)
 }
 
 /// The point of stick `s` at offset `u` along its axis (m, world; the centre's height).
