@@ -1,9 +1,10 @@
 //! Prints a per-step trace of one expert episode (debugging aid):
 //! `cargo run --release -p wiresort-oracle --example trace -- [cables] N SEED [ORDER...]`
-//! (ORDER as given, not repaired; for wires the crossings and the repaired order are printed).
+//! (ORDER as given, not repaired; for wires the crossings and the repaired order are printed,
+//! and the crossings again at the start of every approach).
 
 use wiresort_env::{EnvConfig, WireSortEnv};
-use wiresort_oracle::{Expert, ObjectGeometry, TaskView};
+use wiresort_oracle::{Expert, ObjectGeometry, Phase, TaskView};
 
 fn main() {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
@@ -39,6 +40,7 @@ fn main() {
     }
     let mut expert = Expert::for_env(order, env.config());
     let mut placed = String::new();
+    let mut last_phase = None;
     loop {
         let p = env.privileged();
         let v = TaskView::from_privileged(&p, geometry);
@@ -69,6 +71,11 @@ fn main() {
             v.gripper_width,
             s.action.0.iter().map(|x| format!("{x:+.2}")).collect::<Vec<_>>().join(" ")
         );
+        if !wires.is_empty() && s.phase == Phase::Approach && last_phase != Some(Phase::Approach) {
+            // Which wire lies on which now: two wires each on top of the other have wrapped.
+            println!("    on top now: {:?}", wiresort_env::cable_task::on_top_pairs(&env.wires()));
+        }
+        last_phase = Some(s.phase);
         let out = env.step(&s.action).expect("step");
         placed = out.info.placed.iter().map(|&p| if p { '1' } else { '0' }).collect();
         if out.done() {

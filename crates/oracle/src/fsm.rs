@@ -112,7 +112,8 @@ impl PhaseMachine {
         self.complete
     }
 
-    /// Finger heading the hand should turn to for grasping stick `s`: across the stick axis, the
+    /// Finger heading the hand should turn to for grasping stick `s`: across the stick axis (turned
+    /// by the grasp's skew, [`GraspChoice::skew`]), the
     /// representative (modulo π) closest to the heading chosen when this approach began (at
     /// first: closest to the home heading, which keeps the wrist within ±π/2 of home).
     /// A wire's end has a direction, so the hand may have to turn up to π while carrying it: for
@@ -126,7 +127,8 @@ impl PhaseMachine {
             home - wrap_pi(v.goal_yaws[s] - v.sticks[s].yaw)
         };
         let reference = self.grasp_ref.unwrap_or(first);
-        let yaw = grasp_pose(v, s, self.grasp_choice(v, s).offset).1;
+        let g = self.grasp_choice(v, s);
+        let yaw = grasp_pose(v, s, g.offset).1 + g.skew;
         reference + wrap_half_pi(yaw + FRAC_PI_2 - reference)
     }
 

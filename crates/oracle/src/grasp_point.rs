@@ -37,6 +37,12 @@ const SAMPLES: usize = 41;
 /// a loose end across the comb) is reached only behind them, and carried by its body
 /// (docs/results.md, "A faster expert, grasps behind the teeth").
 const WIRE_OFFSETS: [f64; 10] = [0.0, -0.01, 0.008, -0.02, -0.03, -0.04, -0.05, -0.06, -0.07, -0.08];
+/// Angles (rad) the fingers may close at off square across a wire, in the order tried, where no
+/// square grasp of [`WIRE_OFFSETS`] clears the teeth: an end lying diagonally across the band of
+/// teeth is square to it nowhere clear of them, but the fingers turned towards the lanes fit
+/// between two slots' teeth. The pads still close on the wire (it lies in their plane at any
+/// angle); the carry turns the end, whatever the angle, to its slot's heading.
+const WIRE_SKEWS: [f64; 8] = [0.3, -0.3, 0.6, -0.6, 0.9, -0.9, 1.2, -1.2];
 /// Free space (m) kept between the fingers' footprint and a comb tooth: the fingers come down
 /// 1 cm in front of the teeth at the usual grasp point of a seated wire, so the sticks' margin
 /// would never clear them.
@@ -95,13 +101,13 @@ fn clearance(v: &TaskView, s: usize, u: f64, opening: f64) -> f64 {
 }
 
 /// Distance (m) between the open fingers' footprint when grasping wire `s` at offset `u` along
-/// its axis and the nearest tooth of a solid comb (negative: they overlap; infinite without
+/// its axis, the fingers closing `skew` (rad) off square across it, and the nearest tooth of a solid comb (negative: they overlap; infinite without
 /// teeth): the footprint of [`clearance`], grown by [`TOOTH_MARGIN`]. Other wires do not count:
 /// the fingers push a wire aside where a tooth stops them (and in a crowd of ends no point of a
 /// wire's last segment clears the 8.8 cm-wide footprint of [`clearance`]; docs/results.md).
-fn tooth_clearance(v: &TaskView, s: usize, u: f64, opening: f64) -> f64 {
+fn tooth_clearance(v: &TaskView, s: usize, u: f64, skew: f64, opening: f64) -> f64 {
     let (g, yaw) = grasp_pose(v, s, u);
-    footprint_tooth_clearance(v, g, [yaw.cos(), yaw.sin()], opening)
+    footprint_tooth_clearance(v, g, [(yaw + skew).cos(), (yaw + skew).sin()], opening)
 }
 
 /// [`tooth_clearance`] of the footprint of fingers closing across the unit direction `a` at the
@@ -137,6 +143,9 @@ pub struct GraspChoice {
     pub offset: f64,
     /// Finger opening to descend with (m; at least the gripper's full opening means fully open).
     pub opening: f64,
+    /// Angle (rad) the fingers close at off square across the object's axis there (0: square;
+    /// only a wire among the teeth of a solid comb is grasped at a slant, [`WIRE_SKEWS`]).
+    pub skew: f64,
 }
 
 /// The grasp of stick `s`: at the centre, fingers as wide as `openings[0]`, when `slide` is 0;
@@ -146,7 +155,7 @@ pub struct GraspChoice {
 /// if none does, the choice with the most clearance.
 pub fn choose_grasp(v: &TaskView, s: usize, slide: f64, openings: &[f64]) -> GraspChoice {
     let first = openings.first().copied().unwrap_or(MAX_OPENING);
-    let centre = GraspChoice { offset: 0.0, opening: first };
+    let centre = GraspChoice { offset: 0.0, opening: first, skew: 0.0 };
     if slide <= 0.0 || v.sticks.len() < 2 {
         return centre;
     }
@@ -167,7 +176,7 @@ pub fn choose_grasp(v: &TaskView, s: usize, slide: f64, openings: &[f64]) -> Gra
     let mut best = (f64::NEG_INFINITY, centre);
     for &opening in openings {
         for &i in &order {
-            let choice = GraspChoice { offset: slide * i as f64 / steps as f64, opening };
+            let choice = GraspChoice { offset: slide * i as f64 / steps as f64, opening, skew: 0.0 };
             let free = clearance(v, s, choice.offset, opening);
             if free >= 0.0 {
                 return choice;
@@ -181,41 +190,45 @@ pub fn choose_grasp(v: &TaskView, s: usize, slide: f64, openings: &[f64]) -> Gra
 }
 
 /// The grasp of wire `s`: the first of [`WIRE_OFFSETS`] within ±`slide` (for each opening of
-/// `openings`, widest first) whose footprint clears the comb's teeth, else the one on the end's
-/// last segment with the most clearance. A point behind the end is taken only where, besides,
-/// no other wire lies between the fingers: there they would lift the wire by its body, and a
-/// second wire with it.
+/// `openings`, widest first) whose footprint clears the comb's teeth, fingers square across the
+/// wire; failing that, the same with the fingers at each slant of [`WIRE_SKEWS`] in turn; else
+/// the square one on the end's last segment with the most clearance. A point behind the end is
+/// taken only where, besides, no other wire lies between the fingers: there they would lift the
+/// wire by its body, and a second wire with it.
 fn choose_wire_grasp(v: &TaskView, s: usize, slide: f64, openings: &[f64]) -> GraspChoice {
     // `axis` orients a wire's heading as it does a stick's: the sign turns "towards the tip"
     // into an offset along it.
     let towards_tip = towards_tip(v, s);
     let mut best: Option<(f64, GraspChoice)> = None;
-    for &opening in openings {
-        for u in WIRE_OFFSETS.into_iter().filter(|u| u.abs() <= slide + 1e-12) {
-            let choice = GraspChoice { offset: towards_tip * u, opening };
-            let free = tooth_clearance(v, s, choice.offset, opening);
-            let on_end = u.abs() <= GRASP_FROM_TIP + 1e-12;
-            if free >= 0.0 && (on_end || other_wires_clearance(v, s, choice.offset, opening) >= 0.0) {
-                return choice;
-            }
-            if on_end && best.is_none_or(|(f, _)| free > f) {
-                best = Some((free, choice));
+    for skew in std::iter::once(0.0).chain(WIRE_SKEWS) {
+        for &opening in openings {
+            for u in WIRE_OFFSETS.into_iter().filter(|u| u.abs() <= slide + 1e-12) {
+                let choice = GraspChoice { offset: towards_tip * u, opening, skew };
+                let free = tooth_clearance(v, s, choice.offset, skew, opening);
+                let on_end = u.abs() <= GRASP_FROM_TIP + 1e-12;
+                let gap_free = || other_wires_clearance(v, s, choice.offset, skew, opening) >= 0.0;
+                if free >= 0.0 && (on_end || gap_free()) {
+                    return choice;
+                }
+                if skew == 0.0 && on_end && best.is_none_or(|(f, _)| free > f) {
+                    best = Some((free, choice));
+                }
             }
         }
     }
     best.map_or(
-        GraspChoice { offset: 0.0, opening: openings.first().copied().unwrap_or(MAX_OPENING) },
+        GraspChoice { offset: 0.0, opening: openings.first().copied().unwrap_or(MAX_OPENING), skew: 0.0 },
         |(_, c)| c,
     )
 }
 
-/// Distance (m) between the gap of the open fingers when grasping wire `s` at offset `u` (where
-/// they would close on a wire too; one under a finger is pushed aside) and the nearest other
-/// wire's surface (negative: they overlap), each wire's centre line ([`TaskView::bodies`])
+/// Distance (m) between the gap of the open fingers when grasping wire `s` at offset `u`, `skew`
+/// off square (where they would close on a wire too; one under a finger is pushed aside) and the
+/// nearest other wire's surface (negative: they overlap), each wire's centre line ([`TaskView::bodies`])
 /// sampled every 5 mm; infinite without centre lines.
-fn other_wires_clearance(v: &TaskView, s: usize, u: f64, opening: f64) -> f64 {
+fn other_wires_clearance(v: &TaskView, s: usize, u: f64, skew: f64, opening: f64) -> f64 {
     let (g, yaw) = grasp_pose(v, s, u);
-    let (a, radius) = ([yaw.cos(), yaw.sin()], v.geometry.diameter / 2.0);
+    let (a, radius) = ([(yaw + skew).cos(), (yaw + skew).sin()], v.geometry.diameter / 2.0);
     let n = [-a[1], a[0]];
     let half_along = FINGER_HALF_WIDTH;
     let half_across = opening.min(MAX_OPENING) / 2.0;
@@ -310,9 +323,12 @@ mod tests {
     #[test]
     fn a_clear_stick_is_grasped_at_its_centre_and_sliding_off_keeps_it_there() {
         let v = view(&[([0.0, 0.0], 0.0), ([0.0, 0.3], 0.0)]);
-        assert_eq!(choose_grasp(&v, 0, 0.06, &[0.08]), GraspChoice { offset: 0.0, opening: 0.08 });
+        assert_eq!(choose_grasp(&v, 0, 0.06, &[0.08]), GraspChoice { offset: 0.0, opening: 0.08, skew: 0.0 });
         let crowded = view(&[([0.0, 0.0], 0.0), ([-0.02, 0.05], 0.0)]);
-        assert_eq!(choose_grasp(&crowded, 0, 0.0, &[0.08, 0.04]), GraspChoice { offset: 0.0, opening: 0.08 });
+        assert_eq!(
+            choose_grasp(&crowded, 0, 0.0, &[0.08, 0.04]),
+            GraspChoice { offset: 0.0, opening: 0.08, skew: 0.0 }
+        );
     }
 
     #[test]
@@ -362,12 +378,12 @@ mod tests {
         };
         let at_place = wire(0.0, 0.0);
         assert!(
-            tooth_clearance(&at_place, 0, 0.0, 0.016) >= 0.0,
+            tooth_clearance(&at_place, 0, 0.0, 0.0, 0.016) >= 0.0,
             "the usual grasp of a seated wire clears them"
         );
         assert_eq!(choose_grasp(&at_place, 0, 0.02, &[0.016]).offset, 0.0);
         let pulled = wire(0.012, 0.0);
-        assert!(tooth_clearance(&pulled, 0, 0.0, 0.016) < 0.0);
+        assert!(tooth_clearance(&pulled, 0, 0.0, 0.0, 0.016) < 0.0);
         assert_eq!(
             choose_grasp(&pulled, 0, 0.02, &[0.016]).offset,
             0.008,
@@ -382,11 +398,11 @@ mod tests {
         // clearance (0.5 mm short) ...
         let deep = wire(0.013, 0.0);
         let on_segment = WIRE_OFFSETS.iter().filter(|u| u.abs() <= 0.02);
-        assert!(on_segment.clone().all(|&u| tooth_clearance(&deep, 0, u, 0.016) < 0.0));
+        assert!(on_segment.clone().all(|&u| tooth_clearance(&deep, 0, u, 0.0, 0.016) < 0.0));
         assert_eq!(choose_grasp(&deep, 0, 0.02, &[0.016]).offset, 0.008);
         // ... unless the grasp may go behind the teeth (here, without a centre line, on the end's
         // line): 5 cm back.
-        assert!(tooth_clearance(&deep, 0, -0.04, 0.016) < 0.0);
+        assert!(tooth_clearance(&deep, 0, -0.04, 0.0, 0.016) < 0.0);
         assert_eq!(choose_grasp(&deep, 0, 0.05, &[0.016]).offset, -0.05);
         // Pulled back 3 cm: 3 cm back is behind them already.
         assert_eq!(choose_grasp(&wire(0.03, 0.0), 0, 0.05, &[0.016]).offset, -0.03);
@@ -429,11 +445,11 @@ mod tests {
         v.bodies = vec![body.clone(), vec![[-0.2, 0.3, 0.8], [0.0, 0.3, 0.8]]];
         let on_end = WIRE_OFFSETS.iter().filter(|u| u.abs() <= GRASP_FROM_TIP);
         assert!(
-            on_end.clone().all(|&u| tooth_clearance(&v, 0, u, 0.016) < 0.0),
+            on_end.clone().all(|&u| tooth_clearance(&v, 0, u, 0.0, 0.016) < 0.0),
             "the end is among the teeth"
         );
         let c = choose_grasp(&v, 0, 0.08, &[0.016]);
-        assert!(tooth_clearance(&v, 0, c.offset, 0.016) >= 0.0, "{c:?}");
+        assert!(tooth_clearance(&v, 0, c.offset, 0.0, 0.016) >= 0.0, "{c:?}");
         let (p, yaw) = grasp_pose(&v, 0, c.offset);
         assert!((p[1] - joint[1]).abs() < 1e-9 && p[0] < joint[0], "on the straight body: {p:?}");
         assert!(yaw.abs() < 1e-9, "the fingers close across the body there: {yaw}");
@@ -443,11 +459,39 @@ mod tests {
         let d = choose_grasp(&v, 0, 0.08, &[0.016]);
         assert!(d.offset < c.offset, "{d:?} after {c:?}");
         assert!(
-            other_wires_clearance(&v, 0, d.offset, 0.016) >= 0.0
-                && tooth_clearance(&v, 0, d.offset, 0.016) >= 0.0
+            other_wires_clearance(&v, 0, d.offset, 0.0, 0.016) >= 0.0
+                && tooth_clearance(&v, 0, d.offset, 0.0, 0.016) >= 0.0
         );
         // With slides no longer than the end's, nothing behind it is tried.
         assert!(choose_grasp(&v, 0, 0.02, &[0.016]).offset.abs() <= GRASP_FROM_TIP);
+    }
+
+    #[test]
+    fn an_end_lying_diagonally_across_the_band_of_teeth_is_grasped_with_the_fingers_turned_to_the_lanes() {
+        // Slots at y = 0 and ±5 cm, all heading +x: their teeth lie 2–4 cm behind the grasp goals
+        // (x = 0), 7.8 mm to either side of each slot. Wire 0's end lies diagonally across that
+        // band, its grasp point midway between two slots (y = 2.5 cm), heading π/2 − 0.6.
+        let yaw = FRAC_PI_2 - 0.6;
+        let mut v = view(&[([-0.03, 0.025], yaw), ([0.0, 0.3], 0.0), ([0.0, -0.3], 0.0)]);
+        v.geometry.half_length = 0.0;
+        v.geometry.diameter = 0.0016;
+        v.geometry.solid_teeth = true;
+        v.goals = vec![[0.0, 0.0, 0.8], [0.0, 0.05, 0.8], [0.0, -0.05, 0.8]];
+        v.goal_yaws = vec![0.0; 3];
+        let on_end = WIRE_OFFSETS.iter().filter(|u| u.abs() <= GRASP_FROM_TIP);
+        assert!(
+            on_end.clone().all(|&u| tooth_clearance(&v, 0, u, 0.0, 0.016) < 0.0),
+            "square across the wire, the fingers land on teeth everywhere along its end"
+        );
+        // Turned 0.6 rad, the fingers close along the lanes: the footprint's narrow side fits
+        // between the two slots' teeth.
+        let c = choose_grasp(&v, 0, 0.02, &[0.016]);
+        assert!(c.skew != 0.0 && c.offset.abs() <= GRASP_FROM_TIP, "{c:?}");
+        assert!(tooth_clearance(&v, 0, c.offset, c.skew, 0.016) >= 0.0, "{c:?}");
+        assert!(tooth_clearance(&v, 0, 0.0, 0.6, 0.016) >= 0.0);
+        // Without teeth (a drawn comb) the fingers stay square.
+        v.geometry.solid_teeth = false;
+        assert_eq!(choose_grasp(&v, 0, 0.02, &[0.016]).skew, 0.0);
     }
 
     #[test]
@@ -456,6 +500,9 @@ mod tests {
         // margin), fingers opened to 3 cm (5.1 cm) clear it at the centre.
         let v = view(&[([0.0, 0.0], 0.0), ([0.0, 0.06], 0.0)]);
         assert!((-6..=6).all(|i| clearance(&v, 0, i as f64 * 0.01, 0.08) < 0.0));
-        assert_eq!(choose_grasp(&v, 0, 0.06, &[0.08, 0.03]), GraspChoice { offset: 0.0, opening: 0.03 });
+        assert_eq!(
+            choose_grasp(&v, 0, 0.06, &[0.08, 0.03]),
+            GraspChoice { offset: 0.0, opening: 0.03, skew: 0.0 }
+        );
     }
 }
