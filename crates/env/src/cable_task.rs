@@ -150,6 +150,23 @@ pub fn on_top_pairs(wires: &[WireState]) -> Vec<(usize, usize)> {
     pairs
 }
 
+/// The crossings as "seat `a` before `b`" pairs over a solid comb: for every pair of crossing
+/// wires the lower one first (dragging the unseated upper one along does no harm, and the teeth
+/// hold the lower one once seated), except where the lower one's carry, straight from its grasp
+/// point to its slot, passes over the upper one's body: then the upper one first. Carried
+/// through the air over the upper wire, the lower one would come to lie on it there while still
+/// under it at the crossing: the two wrap round each other, and from then on lifting either drags
+/// the other out of its slot (N = 4 expert, seed 0: 93 → 98 %; docs/results.md).
+pub fn lower_first_pairs(wires: &[WireState]) -> Vec<(usize, usize)> {
+    on_top_pairs(wires)
+        .into_iter()
+        .map(|(upper, lower)| {
+            let carry = [wires[lower].grasp, wires[lower].slot.pos];
+            if crossings(&carry, &wires[upper].polyline).is_empty() { (lower, upper) } else { (upper, lower) }
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -186,5 +203,20 @@ mod tests {
         let beside =
             [wire([-0.24, 0.0], [0.10, 0.0], [0.10, -0.05]), wire([-0.24, 0.0], [0.0, -0.2], [0.10, 0.0005])];
         assert!(sweep_pairs(&beside).iter().all(|&(a, _)| a != 0), "{:?}", sweep_pairs(&beside));
+    }
+
+    #[test]
+    fn the_lower_of_two_crossing_wires_goes_first_unless_its_carry_passes_over_the_upper_one() {
+        // Wire 1 crosses over wire 0's body at x = −0.1 (raised there) and its end hangs back
+        // down to y = −0.1 at x = 0.1.
+        let mut upper = wire([-0.1, -0.1], [0.1, -0.1], [0.10, 0.05]);
+        upper.polyline = vec![[-0.1, -0.1, 0.8], [-0.1, 0.1, 0.81], [0.1, 0.1, 0.8], [0.1, -0.1, 0.8]];
+        // Wire 0's slot beyond wire 1's end: its carry from the origin passes over it.
+        let across = [wire([-0.3, 0.0], [0.0, 0.0], [0.2, 0.0]), upper.clone()];
+        assert_eq!(on_top_pairs(&across), vec![(1, 0)]);
+        assert_eq!(lower_first_pairs(&across), vec![(1, 0)]);
+        // Its slot on this side of wire 1: the lower one first.
+        let clear = [wire([-0.3, 0.0], [0.0, 0.0], [0.05, -0.2]), upper];
+        assert_eq!(lower_first_pairs(&clear), vec![(0, 1)]);
     }
 }

@@ -1,7 +1,7 @@
 //! Running the expert for one episode and recording everything a dataset stores.
 
 use wiresort_env::Comb;
-use wiresort_env::cable_task::{on_top_pairs, sweep_pairs};
+use wiresort_env::cable_task::{lower_first_pairs, on_top_pairs, sweep_pairs};
 use wiresort_env::{Action, WireSortEnv};
 
 use crate::config::OracleConfig;
@@ -89,18 +89,18 @@ impl Episode {
 /// one would drag it, and nothing holds a seated end). Over a solid comb the lower one is moved
 /// first: dragging the unseated ones on top of it does no harm, its teeth hold it once seated,
 /// and the wires laid after it pass over it instead of sweeping under it (N = 3, 30 episodes:
-/// top first 70 %, lower first 97 %; docs/results.md). Over a solid comb, too, a wire whose
+/// top first 70 %, lower first 97 %; docs/results.md) — unless its carry would pass over the
+/// upper one and wrap the two round each other ([`lower_first_pairs`]). Over a solid comb, too, a wire whose
 /// carry swings its body across another's slot is seated before that one
 /// ([`sweep_pairs`]: the body would sweep the seated end out), wherever that contradicts no
 /// crossing (expert, random order: N = 3 90.0 → 96.5 %, N = 4 66 → 85 %; docs/results.md).
 /// Sticks keep the plan.
 pub fn episode_order(planned: &[usize], env: &WireSortEnv) -> Vec<usize> {
     let wires = env.wires();
-    let on_top = on_top_pairs(&wires);
     let before = match env.config().cable_task().comb {
-        Comb::Drawn => on_top,
+        Comb::Drawn => on_top_pairs(&wires),
         Comb::Solid => {
-            let mut before: Vec<_> = on_top.into_iter().map(|(upper, lower)| (lower, upper)).collect();
+            let mut before = lower_first_pairs(&wires);
             for p in sweep_pairs(&wires) {
                 if !reaches(&before, p.1, p.0) {
                     before.push(p);

@@ -112,10 +112,10 @@ impl PhaseMachine {
         self.complete
     }
 
-    /// Finger heading the hand should turn to for grasping stick `s`: across the stick axis (turned
-    /// by the grasp's skew, [`GraspChoice::skew`]), the
-    /// representative (modulo π) closest to the heading chosen when this approach began (at
-    /// first: closest to the home heading, which keeps the wrist within ±π/2 of home).
+    /// Finger heading the hand should turn to for grasping stick `s`: across the stick axis
+    /// (turned by the grasp's [`GraspChoice::skew`]), the representative (modulo π) closest to
+    /// the heading chosen when this approach began (at first: closest to the home heading, which
+    /// keeps the wrist within ±π/2 of home).
     /// A wire's end has a direction, so the hand may have to turn up to π while carrying it: for
     /// wires the first reference is the home heading less that turn, so that the hand ends the
     /// carry near home.

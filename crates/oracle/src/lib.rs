@@ -32,4 +32,4 @@ pub use tracker::{PhaseTracker, context_one_hot};
 pub use view::{ObjectGeometry, TaskView};
 
 /// Version of the expert's behaviour, recorded in datasets; bump when actions change.
-pub const ORACLE_VERSION: &str = "6";
+pub const ORACLE_VERSION: &str = "7";

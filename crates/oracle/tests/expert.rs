@@ -140,7 +140,7 @@ fn with_three_sticks_the_grasp_slides_clear_of_a_neighbour() {
 #[test]
 fn over_a_solid_comb_the_lower_of_two_crossing_wires_is_moved_first() {
     use wiresort_env::Comb;
-    use wiresort_env::cable_task::on_top_pairs;
+    use wiresort_env::cable_task::{lower_first_pairs, on_top_pairs};
     use wiresort_oracle::episode::episode_order;
     let keeps = |order: &[usize], before: &[(usize, usize)]| {
         let at = |o: usize| order.iter().position(|&x| x == o).unwrap();
@@ -153,10 +153,11 @@ fn over_a_solid_comb_the_lower_of_two_crossing_wires_is_moved_first() {
         let mut checked = 0;
         for seed in 0..8 {
             env.reset(seed).unwrap();
-            let on_top = on_top_pairs(&env.wires());
-            let before: Vec<_> = match comb {
-                Comb::Drawn => on_top,
-                Comb::Solid => on_top.iter().map(|&(upper, lower)| (lower, upper)).collect(),
+            // Over the solid comb the lower one first, unless its carry wraps it round the upper
+            // one (`lower_first_pairs`).
+            let before = match comb {
+                Comb::Drawn => on_top_pairs(&env.wires()),
+                Comb::Solid => lower_first_pairs(&env.wires()),
             };
             // Only layouts whose crossings allow some order (braids over and under do not).
             if before.is_empty() || !wiresort_oracle::permutations(3).iter().any(|p| keeps(p, &before)) {
@@ -172,7 +173,7 @@ fn over_a_solid_comb_the_lower_of_two_crossing_wires_is_moved_first() {
 
 #[test]
 fn over_a_solid_comb_a_wire_whose_carry_crosses_a_slot_is_seated_before_it() {
-    use wiresort_env::cable_task::{on_top_pairs, sweep_pairs};
+    use wiresort_env::cable_task::{lower_first_pairs, sweep_pairs};
     use wiresort_oracle::episode::episode_order;
     let keeps = |order: &[usize], before: &[(usize, usize)]| {
         let at = |o: usize| order.iter().position(|&x| x == o).unwrap();
@@ -185,7 +186,7 @@ fn over_a_solid_comb_a_wire_whose_carry_crosses_a_slot_is_seated_before_it() {
             env.reset(seed).unwrap();
             let wires = env.wires();
             let sweeps = sweep_pairs(&wires);
-            let mut all: Vec<_> = on_top_pairs(&wires).iter().map(|&(upper, lower)| (lower, upper)).collect();
+            let mut all = lower_first_pairs(&wires);
             all.extend(&sweeps);
             // Where crossings and sweeps together allow an order, the expert's keeps them all,
             // whatever the plan.
