@@ -101,8 +101,9 @@ fn clearance(v: &TaskView, s: usize, u: f64, opening: f64) -> f64 {
 }
 
 /// Distance (m) between the open fingers' footprint when grasping wire `s` at offset `u` along
-/// its axis, the fingers closing `skew` (rad) off square across it, and the nearest tooth of a solid comb (negative: they overlap; infinite without
-/// teeth): the footprint of [`clearance`], grown by [`TOOTH_MARGIN`]. Other wires do not count:
+/// its axis, the fingers closing `skew` (rad) off square across it, and the nearest tooth of a
+/// solid comb (negative: they overlap; infinite without teeth): the footprint of [`clearance`],
+/// grown by [`TOOTH_MARGIN`]. Other wires do not count:
 /// the fingers push a wire aside where a tooth stops them (and in a crowd of ends no point of a
 /// wire's last segment clears the 8.8 cm-wide footprint of [`clearance`]; docs/results.md).
 fn tooth_clearance(v: &TaskView, s: usize, u: f64, skew: f64, opening: f64) -> f64 {
@@ -224,8 +225,8 @@ fn choose_wire_grasp(v: &TaskView, s: usize, slide: f64, openings: &[f64]) -> Gr
 
 /// Distance (m) between the gap of the open fingers when grasping wire `s` at offset `u`, `skew`
 /// off square (where they would close on a wire too; one under a finger is pushed aside) and the
-/// nearest other wire's surface (negative: they overlap), each wire's centre line ([`TaskView::bodies`])
-/// sampled every 5 mm; infinite without centre lines.
+/// nearest other wire's surface (negative: they overlap), each wire's centre line
+/// ([`TaskView::bodies`]) sampled every 5 mm; infinite without centre lines.
 fn other_wires_clearance(v: &TaskView, s: usize, u: f64, skew: f64, opening: f64) -> f64 {
     let (g, yaw) = grasp_pose(v, s, u);
     let (a, radius) = ([(yaw + skew).cos(), (yaw + skew).sin()], v.geometry.diameter / 2.0);
