@@ -1,7 +1,8 @@
 //! Prints a per-step trace of one expert episode (debugging aid):
 //! `cargo run --release -p wiresort-oracle --example trace -- [cables] N SEED [ORDER...]`
 //! (ORDER as given, not repaired; for wires the crossings and the repaired order are printed,
-//! and the crossings again at the start of every approach).
+//! at the start of every approach the crossings again and every end's error to its slot, and at
+//! the start of every carry the other wires lifted with the held one).
 
 use wiresort_env::{EnvConfig, WireSortEnv};
 use wiresort_oracle::{Expert, ObjectGeometry, Phase, TaskView};
@@ -73,7 +74,30 @@ fn main() {
         );
         if !wires.is_empty() && s.phase == Phase::Approach && last_phase != Some(Phase::Approach) {
             // Which wire lies on which now: two wires each on top of the other have wrapped.
-            println!("    on top now: {:?}", wiresort_env::cable_task::on_top_pairs(&env.wires()));
+            let now = env.wires();
+            println!("    on top now: {:?}", wiresort_env::cable_task::on_top_pairs(&now));
+            // Each end's distance from its slot (mm) and signed direction error (degrees).
+            let errs: Vec<String> = now
+                .iter()
+                .enumerate()
+                .map(|(i, w)| {
+                    let e = w.error();
+                    let slot_yaw = wiresort_sim::rotation::heading_of_x_axis(&w.slot.quat);
+                    let signed = wiresort_oracle::fsm::wrap_pi(w.tip_heading() - slot_yaw);
+                    format!("w{i} {:.1} mm {:+.1}°", 1000.0 * e.pos, signed.to_degrees())
+                })
+                .collect();
+            println!("    ends now: {}", errs.join(", "));
+        }
+        if !wires.is_empty() && s.phase == Phase::Transport && last_phase == Some(Phase::Lift) {
+            // Other wires raised 2 cm or more off the table at the end of the lift came up with the
+            // held one (closed on together, hooked on a finger, or lying on it).
+            let with: Vec<usize> = (0..v.bodies.len())
+                .filter(|&j| j != s.active && v.bodies[j].iter().any(|p| p[2] > geometry.resting_z + 0.02))
+                .collect();
+            if !with.is_empty() {
+                println!("    lifted with s{}: {with:?}", s.active);
+            }
         }
         last_phase = Some(s.phase);
         let out = env.step(&s.action).expect("step");
