@@ -103,9 +103,9 @@ fn clearance(v: &TaskView, s: usize, u: f64, opening: f64) -> f64 {
 /// Distance (m) between the open fingers' footprint when grasping wire `s` at offset `u` along
 /// its axis, the fingers closing `skew` (rad) off square across it, and the nearest tooth of a
 /// solid comb (negative: they overlap; infinite without teeth): the footprint of [`clearance`],
-/// grown by [`TOOTH_MARGIN`]. Other wires do not count:
-/// the fingers push a wire aside where a tooth stops them (and in a crowd of ends no point of a
-/// wire's last segment clears the 8.8 cm-wide footprint of [`clearance`]; docs/results.md).
+/// grown by [`TOOTH_MARGIN`]. Other wires do not count: the fingers push a wire aside where a
+/// tooth stops them (and in a crowd of ends no point of a wire's last segment clears the 8.8
+/// cm-wide footprint of [`clearance`]; docs/results.md).
 fn tooth_clearance(v: &TaskView, s: usize, u: f64, skew: f64, opening: f64) -> f64 {
     let (g, yaw) = grasp_pose(v, s, u);
     footprint_tooth_clearance(v, g, [(yaw + skew).cos(), (yaw + skew).sin()], opening)
