@@ -54,6 +54,16 @@ def test_unknown_and_bad_config_fields():
         wiresort.make_config("rope")
 
 
+def test_the_object_count_under_any_name_takes_that_counts_defaults():
+    with pytest.raises(ValueError, match=r"config field `wires`: 9 is not in 1..=8"):
+        gym.make("wiresort/Wires-N2-v0", wires=9)
+    with pytest.raises(ValueError, match=r"given twice"):
+        wiresort.make_config("cables", 2, wires=3, objects=3)
+    three = wiresort.make_config("cables", 2, wires=3)
+    assert three == wiresort.make_config("cables", 3)
+    assert three["cables"]["comb"] == "solid" and three["horizon"] == 550
+
+
 def test_step_after_the_end_and_before_reset():
     env = wiresort.WireSortEnv(horizon=1)
     with pytest.raises(ValueError, match="call reset first"):

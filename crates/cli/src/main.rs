@@ -169,29 +169,44 @@ pub struct TaskArgs {
     #[arg(long, value_enum)]
     pub task: Option<TaskArg>,
     /// Number of objects (sticks, or wires with --task cables; 1..=8). Overrides the config
-    /// file's value.
-    #[arg(long, visible_alias = "wires")]
-    pub sticks: Option<usize>,
+    /// file's count; every setting the file leaves out follows it (horizon, comb, regions).
+    #[arg(long, visible_alias = "wires", alias = "sticks")]
+    pub objects: Option<usize>,
     /// Task configuration as JSON (fields of `EnvConfig`; unknown keys are errors).
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
 }
 
 impl TaskArgs {
-    /// The resolved, validated configuration.
+    /// The resolved, validated configuration: the file's fields (if any) with the count of
+    /// `--objects`, every other field at the task's default for that count
+    /// ([`EnvConfig::resolve`]).
     pub fn load(&self) -> Result<EnvConfig> {
-        let mut cfg = match &self.config {
+        let mut fields = match &self.config {
             Some(path) => {
                 let text = std::fs::read_to_string(path)
                     .with_context(|| format!("cannot read config {}", path.display()))?;
-                EnvConfig::from_json(&text).with_context(|| format!("invalid config {}", path.display()))?
+                match serde_json::from_str::<serde_json::Value>(&text) {
+                    Ok(serde_json::Value::Object(m)) => m,
+                    Ok(_) => anyhow::bail!(
+                        "invalid config {}: expected a JSON object of EnvConfig fields",
+                        path.display()
+                    ),
+                    Err(e) => anyhow::bail!("invalid config {}: config: {e}", path.display()),
+                }
             }
-            None => match self.task.map(wiresort_env::TaskKind::from) {
-                Some(wiresort_env::TaskKind::Cables) => EnvConfig::for_cables(self.sticks.unwrap_or(1)),
-                _ => EnvConfig::default(),
-            },
+            None => serde_json::Map::new(),
         };
-        if let Some(t) = self.task.map(wiresort_env::TaskKind::from)
+        if let Some(n) = self.objects {
+            wiresort_env::resolve::set_count(&mut fields, n);
+        }
+        let task = self.task.map(wiresort_env::TaskKind::from);
+        let cfg =
+            EnvConfig::resolve(task.unwrap_or_default(), &fields).with_context(|| match &self.config {
+                Some(path) => format!("invalid config {}", path.display()),
+                None => "invalid task options".to_string(),
+            })?;
+        if let Some(t) = task
             && t != cfg.task
         {
             anyhow::bail!(
@@ -200,29 +215,8 @@ impl TaskArgs {
                 cfg.task.name()
             );
         }
-        if let Some(n) = self.sticks {
-            cfg = with_object_count(cfg, n);
-        }
-        cfg.validate()?;
         Ok(cfg)
     }
-}
-
-/// `cfg` with `n` objects: the object regions re-derived, and the horizon (and the sticks' goal
-/// clearance) scaled with N unless they were set away from their defaults.
-pub fn with_object_count(mut cfg: EnvConfig, n: usize) -> EnvConfig {
-    let default_horizon = EnvConfig::default_horizon(cfg.task, cfg.sticks);
-    let default_clearance = EnvConfig::stick_goal_clearance(cfg.sticks);
-    cfg.sticks = n;
-    cfg.init_regions = None;
-    cfg.goal_regions = None;
-    if cfg.horizon == default_horizon {
-        cfg.horizon = EnvConfig::default_horizon(cfg.task, n);
-    }
-    if cfg.task == wiresort_env::TaskKind::Sticks && cfg.goal_clearance == default_clearance {
-        cfg.goal_clearance = EnvConfig::stick_goal_clearance(n);
-    }
-    cfg
 }
 
 /// Runs a wiresort command given as arguments (without the program name) in this process: how

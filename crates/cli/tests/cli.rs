@@ -92,7 +92,25 @@ fn bad_input_gives_clear_errors() {
     assert!(err.contains("horizn") && err.contains("cfg.json"), "{err}");
 
     let o = wiresort(&["env", "info", "--sticks", "0"]);
-    assert!(String::from_utf8_lossy(&o.stderr).contains("`sticks`"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("`objects`: 0 is not in 1..=8"));
+
+    // One task however it is spelled: an N = 2 wire file asked for three wires is the
+    // three-wire task (solid comb, its horizon), as `--task cables --wires 3` alone.
+    let wires2 = dir.join("wires2.json");
+    std::fs::write(&wires2, r#"{"task": "cables", "wires": 2}"#).unwrap();
+    let from_file = stdout_json(&wiresort(&[
+        "env",
+        "info",
+        "--config",
+        wires2.to_str().unwrap(),
+        "--wires",
+        "3",
+        "--json",
+    ]));
+    let from_flags = stdout_json(&wiresort(&["env", "info", "--task", "cables", "--objects", "3", "--json"]));
+    assert_eq!(from_file["config"], from_flags["config"]);
+    assert_eq!(from_file["config"]["cables"]["comb"], "solid");
+    assert_eq!(from_file["objects"], 3);
 
     let actions = dir.join("nan.csv");
     std::fs::write(&actions, "0,0,0,0,0,0,0\n0,0,nan,0,0,0,0\n").unwrap();

@@ -48,8 +48,9 @@ pub struct EnvConfig {
     /// The task: `sticks` (default; left out of the JSON) or `cables`.
     #[serde(skip_serializing_if = "TaskKind::is_sticks")]
     pub task: TaskKind,
-    /// Number of objects (sticks, or wires for `task = "cables"`; JSON accepts `wires`), 1..=8.
-    #[serde(alias = "wires")]
+    /// Number of objects (sticks, or wires for `task = "cables"`), 1..=8. JSON reads it as
+    /// `objects`, `sticks` or `wires` and writes `sticks` (so files keep their bytes).
+    #[serde(alias = "wires", alias = "objects")]
     pub sticks: usize,
     /// Episode length in control steps (20 Hz).
     pub horizon: usize,
@@ -299,43 +300,22 @@ impl EnvConfig {
         }
     }
 
-    /// This configuration with the fields of the JSON object `overrides` replaced (a key it does
-    /// not know is an error naming it, as in [`EnvConfig::from_json`]), validated.
-    pub fn with_overrides(
-        &self,
-        overrides: &serde_json::Map<String, serde_json::Value>,
-    ) -> Result<Self, ConfigError> {
-        let c = overlay(self, overrides).map_err(|e| ConfigError::Parse(e.to_string()))?;
-        c.validate()?;
-        Ok(c)
-    }
-
-    /// Parses a JSON configuration, rejecting unknown keys, then validates it.
+    /// Parses a JSON configuration, rejecting unknown keys, then validates it: the fields left
+    /// out take the task's defaults for the file's object count ([`EnvConfig::resolve`]).
     pub fn from_json(text: &str) -> Result<Self, ConfigError> {
         let v: serde_json::Value =
             serde_json::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
-        let (has_horizon, has_clearance) = (v.get("horizon").is_some(), v.get("goal_clearance").is_some());
-        let has_comb = v.get("cables").and_then(|c| c.get("comb")).is_some();
-        let mut c: Self = serde_json::from_value(v).map_err(|e| ConfigError::Parse(e.to_string()))?;
-        // Left out, the horizon, the goal clearance and the comb are the task's defaults for its N.
-        if !has_horizon {
-            c.horizon = Self::default_horizon(c.task, c.sticks);
-        }
-        if !has_clearance && c.task == TaskKind::Sticks {
-            c.goal_clearance = Self::stick_goal_clearance(c.sticks);
-        }
-        if !has_comb && c.task == TaskKind::Cables && !Self::cable_comb(c.sticks).is_drawn() {
-            c.cables.get_or_insert_with(CableTaskConfig::default).comb = Self::cable_comb(c.sticks);
-        }
-        c.validate()?;
-        Ok(c)
+        let Some(fields) = v.as_object() else {
+            return Err(ConfigError::Parse(format!("expected a JSON object of EnvConfig fields, got {v}")));
+        };
+        Self::resolve(TaskKind::Sticks, fields)
     }
 
     /// Checks every value; the error names the offending field.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let bad = |field: String, reason: String| Err(ConfigError::Invalid { field, reason });
         if self.sticks == 0 || self.sticks > MAX_STICKS {
-            return bad("sticks".into(), format!("{} is not in 1..={MAX_STICKS}", self.sticks));
+            return bad("objects".into(), format!("{} is not in 1..={MAX_STICKS}", self.sticks));
         }
         if self.horizon == 0 {
             return bad("horizon".into(), "must be at least 1 step".into());

@@ -17,6 +17,7 @@ pub mod env;
 pub mod error;
 pub mod obs;
 pub mod reset;
+pub mod resolve;
 pub mod rng;
 pub mod task;
 pub mod vec_env;

@@ -249,10 +249,7 @@ pub fn run(
         write_atomic(&dir.join(PIPELINE_JSON), resolved.as_bytes())?;
     }
     let mut r = Runner { dir: dir.to_path_buf(), obs };
-    let env = match cfg.task {
-        wiresort_env::TaskKind::Sticks => EnvConfig::for_sticks(cfg.sticks),
-        wiresort_env::TaskKind::Cables => EnvConfig::for_cables(cfg.sticks),
-    };
+    let env = EnvConfig::for_task(cfg.task, cfg.sticks);
     let env_json = serde_json::to_value(&env).expect("JSON");
     // Collect.
     let c = &cfg.collect;

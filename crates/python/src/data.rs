@@ -25,7 +25,12 @@ pub fn make_config(task: &str, objects: usize, overrides_json: &str) -> PyResult
     let Some(over) = over.as_object() else {
         return Err(PyValueError::new_err("config: expected an object of EnvConfig fields"));
     };
-    let cfg = EnvConfig::for_task(kind, objects).with_overrides(over).map_err(value_error)?;
+    // `objects` is the registered count; a count among the fields (`wires=9`) overrides it.
+    let mut fields = over.clone();
+    if !wiresort_env::resolve::COUNT_KEYS.iter().any(|k| fields.contains_key(*k)) {
+        wiresort_env::resolve::set_count(&mut fields, objects);
+    }
+    let cfg = EnvConfig::resolve(kind, &fields).map_err(value_error)?;
     serde_json::to_string(&cfg.resolved()).map_err(|e| PyValueError::new_err(e.to_string()))
 }
 

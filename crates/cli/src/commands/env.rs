@@ -14,7 +14,7 @@ use crate::table;
 pub struct InfoArgs {
     #[command(flatten)]
     task: TaskArgs,
-    /// Print JSON (`obs_dim`, `action_dim`, `index_map`, `config`) instead of a table.
+    /// Print JSON (`objects`, `obs_dim`, `action_dim`, `index_map`, `config`) instead of a table.
     #[arg(long)]
     json: bool,
 }
@@ -49,6 +49,7 @@ pub fn info(args: &InfoArgs) -> Result<()> {
     let map = env.obs_index_map();
     if args.json {
         let v = serde_json::json!({
+            "objects": cfg.sticks,
             "sticks": cfg.sticks,
             "obs_dim": env.obs_dim(),
             "action_dim": env.action_dim(),

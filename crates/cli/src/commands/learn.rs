@@ -342,7 +342,7 @@ pub struct TrainBcArgs {
     #[arg(long, value_delimiter = ',', value_parser = parse_width)]
     object_encoder: Option<Vec<Option<usize>>>,
     /// Pool the object encodings (attention and max over the objects) instead of concatenating
-    /// them: one network for any number of objects (`eval --sticks N` at another N). Needs
+    /// them: one network for any number of objects (`eval --objects N` at another N). Needs
     /// `--object-encoder` (default 64,64 with this flag) and `obs` conditioning.
     #[arg(long)]
     object_set: bool,
@@ -431,7 +431,7 @@ pub struct EvalArgs {
     #[arg(long, value_enum, conflicts_with = "checkpoint")]
     order: Option<Order>,
     /// Task (with --policy oracle; a checkpoint evaluates on the task it was trained for, and
-    /// --sticks or --config that contradict it are refused).
+    /// --objects or --config that contradict it are refused).
     #[command(flatten)]
     task: TaskArgs,
     /// Episodes.
@@ -587,7 +587,7 @@ pub fn dpfm(args: &TrainDpfmArgs) -> Result<()> {
 }
 
 /// The task a checkpoint in `dir` (trained for `sticks`) is evaluated on: the default task for
-/// its stick count. `--sticks` or `--config` that say otherwise are refused, never overridden.
+/// its stick count. `--objects` or `--config` that say otherwise are refused, never overridden.
 pub fn checkpoint_task(
     task: &TaskArgs,
     dir: &std::path::Path,
@@ -597,7 +597,7 @@ pub fn checkpoint_task(
 }
 
 /// [`checkpoint_task`]; `any_count`: the policy runs at any object count (an object-set MLP),
-/// so `--sticks N` sets the count instead of contradicting the checkpoint.
+/// so `--objects N` sets the count instead of contradicting the checkpoint.
 pub fn checkpoint_task_at(
     task: &TaskArgs,
     dir: &std::path::Path,
@@ -608,11 +608,9 @@ pub fn checkpoint_task_at(
     if any_count
         && task.config.is_none()
         && task.task.is_none_or(|t| wiresort_env::TaskKind::from(t) == trained.task)
-        && let Some(n) = task.sticks
+        && let Some(n) = task.objects
     {
-        let cfg = crate::with_object_count(trained, n);
-        cfg.validate()?;
-        return Ok(cfg);
+        return trained.with_objects(n).with_context(|| format!("--objects {n} for {}", dir.display()));
     }
     if let Some(t) = task.task.map(wiresort_env::TaskKind::from).filter(|&t| t != trained.task) {
         bail!(
@@ -622,9 +620,9 @@ pub fn checkpoint_task_at(
             trained.task.name()
         );
     }
-    if let Some(n) = task.sticks.filter(|&n| n != sticks) {
+    if let Some(n) = task.objects.filter(|&n| n != sticks) {
         bail!(
-            "--sticks {n} contradicts {}: it was trained for {sticks} object(s); leave --sticks out",
+            "--objects {n} contradicts {}: it was trained for {sticks} object(s); leave --objects out",
             dir.display()
         );
     }

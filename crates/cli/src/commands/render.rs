@@ -56,19 +56,13 @@ pub struct Rendered {
 /// Renders the episodes.
 pub fn run(a: &RenderArgs) -> Result<()> {
     let source = match (&a.checkpoint, &a.policy) {
-        (Some(_), _) if a.task.task.is_some() || a.task.sticks.is_some() || a.task.config.is_some() => {
+        (Some(_), _) if a.task.task.is_some() || a.task.objects.is_some() || a.task.config.is_some() => {
             bail!(
-                "--task, --sticks and --config choose the expert's task; a checkpoint renders on the task it was trained on"
+                "--task, --objects and --config choose the expert's task; a checkpoint renders on the task it was trained on"
             )
         }
         (Some(d), _) => Source::Checkpoint(d),
-        (None, Some(_)) => {
-            let mut cfg = a.task.load()?;
-            if a.task.sticks.is_none() && a.task.config.is_none() {
-                cfg.sticks = 1;
-            }
-            Source::Oracle(Box::new(cfg))
-        }
+        (None, Some(_)) => Source::Oracle(Box::new(a.task.load()?)),
         (None, None) => bail!("give --checkpoint RUN_DIR or --policy oracle"),
     };
     let view = View { every: a.every, width: a.width, height: a.height };
