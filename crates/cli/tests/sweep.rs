@@ -166,3 +166,75 @@ fn local_sweep_over_seeds_and_a_grid_continues_and_summarises() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("apply to --launcher slurm"), "{o:?}");
     std::fs::remove_dir_all(d).ok();
 }
+
+#[test]
+fn a_collect_sweep_writes_shards_that_train_together_and_continues() {
+    let d = temp_dir("collect");
+    let out = d.join("shards");
+    let run = || {
+        wiresort(&[
+            "--quiet",
+            "sweep",
+            "run",
+            "--out",
+            s(&out),
+            "--seeds",
+            "0,1",
+            "--threads",
+            "1",
+            "--",
+            "collect",
+            "--objects",
+            "1",
+            "--episodes",
+            "2",
+        ])
+    };
+    let text = ok(&run());
+    assert!(text.contains("2 points (1 grid points × 2 seeds), 2 to run"), "{text}");
+    assert!(text.contains("2 of 2 shards: 4 demos"), "{text}");
+    let shards = [out.join("points/seed0.h5"), out.join("points/seed1.h5")];
+    // Each shard is the collection of its seed, byte for byte.
+    let alone = d.join("alone.h5");
+    ok(&wiresort(&[
+        "--quiet",
+        "collect",
+        "--objects",
+        "1",
+        "--episodes",
+        "2",
+        "--seed",
+        "1",
+        "--out",
+        s(&alone),
+    ]));
+    assert_eq!(std::fs::read(&alone).unwrap(), std::fs::read(&shards[1]).unwrap());
+    // A lost shard is collected again; the others are left alone.
+    let kept = std::fs::metadata(&shards[0]).unwrap().modified().unwrap();
+    std::fs::remove_file(&shards[1]).unwrap();
+    std::fs::remove_file(out.join("points/seed1.json")).unwrap();
+    let text = ok(&run());
+    assert!(text.contains("1 to run"), "{text}");
+    assert_eq!(std::fs::metadata(&shards[0]).unwrap().modified().unwrap(), kept);
+    assert_eq!(std::fs::read(&alone).unwrap(), std::fs::read(&shards[1]).unwrap());
+    // `train bc --dataset SWEEP_DIR` trains on every shard.
+    let bc = d.join("bc");
+    ok(&wiresort(&[
+        "--quiet",
+        "train",
+        "bc",
+        "--dataset",
+        s(&out),
+        "--out",
+        s(&bc),
+        "--epochs",
+        "1",
+        "--hidden",
+        "16,16",
+        "--threads",
+        "1",
+    ]));
+    let config = json(&bc.join("config.json"));
+    assert_eq!(config["also_datasets"].as_array().map(Vec::len), Some(1), "{config}");
+    std::fs::remove_dir_all(d).ok();
+}

@@ -102,6 +102,9 @@ pub enum CommandKind {
     Train,
     /// `eval …`: an evaluation report per point.
     Eval,
+    /// `collect …`: a dataset shard per point (`points/<name>.h5`), each seed its own resets;
+    /// `train bc|dpfm --dataset SWEEP_DIR` trains on every shard.
+    Collect,
 }
 
 /// A sweep: stored as [`SPEC_JSON`] in its directory.
@@ -148,14 +151,15 @@ impl SweepSpec {
         let kind = match command.first().map(String::as_str) {
             Some("train") => CommandKind::Train,
             Some("eval") => CommandKind::Eval,
+            Some("collect") => CommandKind::Collect,
             _ => {
                 return Err(SweepError::Spec(format!(
-                    "the command must be a `train …` or `eval …` command of wiresort, got {command:?}"
+                    "the command must be a `train …`, `eval …` or `collect …` command of wiresort, got {command:?}"
                 )));
             }
         };
-        if kind == CommandKind::Eval && final_eval.is_some() {
-            return Err(SweepError::Spec("an `eval` sweep has no final evaluation".into()));
+        if kind != CommandKind::Train && final_eval.is_some() {
+            return Err(SweepError::Spec("only a `train` sweep has a final evaluation".into()));
         }
         if kind == CommandKind::Train && final_eval.is_none() {
             return Err(SweepError::Spec("a `train` sweep needs its final evaluation".into()));
@@ -276,6 +280,7 @@ impl SweepSpec {
         let out = match self.kind {
             CommandKind::Train => run_dir(dir, p),
             CommandKind::Eval => eval_report(dir, p),
+            CommandKind::Collect => shard_file(dir, p),
         };
         args.extend(["--out".to_string(), out.display().to_string()]);
         args
@@ -319,6 +324,17 @@ pub fn run_dir(dir: &Path, p: &Point) -> PathBuf {
     dir.join(&p.name)
 }
 
+/// The dataset shard of a `collect` point (`wiresort collect --out`).
+pub fn shard_file(dir: &Path, p: &Point) -> PathBuf {
+    dir.join("points").join(format!("{}.h5", p.name))
+}
+
+/// The dataset shards of a `collect` sweep in point order (the files of the points not yet done
+/// are missing).
+pub fn shard_files(spec: &SweepSpec, dir: &Path) -> Vec<PathBuf> {
+    spec.points.iter().map(|p| shard_file(dir, p)).collect()
+}
+
 /// The evaluation report of a point (`wiresort eval --out`).
 pub fn eval_report(dir: &Path, p: &Point) -> PathBuf {
     dir.join("points").join(format!("{}.eval.json", p.name))
@@ -360,6 +376,17 @@ mod tests {
     }
 
     #[test]
+    fn a_collect_sweep_writes_one_shard_per_seed() {
+        let s =
+            SweepSpec::new(cmd("collect --episodes 5"), vec![], vec![0, 1], 1, None, "/w".into()).unwrap();
+        assert_eq!(s.kind, CommandKind::Collect);
+        let args = s.point_args(Path::new("/s"), &s.points[1]).join(" ");
+        assert_eq!(args, "collect --episodes 5 --seed 1 --out /s/points/seed1.h5");
+        assert_eq!(shard_files(&s, Path::new("/s"))[0], Path::new("/s/points/seed0.h5"));
+        assert!(s.final_eval_args(Path::new("/s"), &s.points[0]).is_none());
+    }
+
+    #[test]
     fn bad_sweeps_are_refused_with_the_reason() {
         let eval = || Some(FinalEval { episodes: 10, seed: 1000 });
         let e = |c: &str, axes: Vec<Axis>, seeds: Vec<u64>| {
@@ -367,7 +394,8 @@ mod tests {
         };
         assert!(e("train bc --seed 3", vec![], vec![0]).contains("--seed"));
         assert!(e("train bc --out=x", vec![], vec![0]).contains("--out"));
-        assert!(e("collect --episodes 3", vec![], vec![0]).contains("`train …` or `eval …`"));
+        assert!(e("dataset info f", vec![], vec![0]).contains("`train …`, `eval …` or `collect …`"));
+        assert!(e("collect --episodes 3", vec![], vec![0]).contains("only a `train` sweep"));
         assert!(e("train bc", vec![], vec![0, 0]).contains("repeated"));
         assert!(e("train bc", vec![], vec![]).contains("at least one"));
         let lr = Axis::parse("lr=1,2").unwrap();

@@ -53,9 +53,10 @@ impl DeviceArg {
 }
 
 /// Arguments every behaviour-cloning trainer takes.
-#[derive(Args, Debug)]
+#[derive(Args, Debug, Clone)]
 pub struct CommonTrainArgs {
-    /// Demonstration dataset (HDF5 from `wiresort collect`).
+    /// Demonstration dataset (HDF5 from `wiresort collect`); for `train bc` also a `sweep run
+    /// -- collect` directory, whose shards it trains on together.
     #[arg(long, value_name = "FILE")]
     pub dataset: PathBuf,
     /// Run directory (config.json, metrics.jsonl, model.safetensors, checkpoint.json,
@@ -329,7 +330,7 @@ pub fn prepare_run_dir(dir: &Path, dataset: &Path, resume: bool, force: bool, st
 }
 
 /// Arguments of `train bc`.
-#[derive(Args, Debug)]
+#[derive(Args, Debug, Clone)]
 pub struct TrainBcArgs {
     #[command(flatten)]
     common: CommonTrainArgs,
@@ -520,6 +521,13 @@ impl From<Noise> for NoiseMode {
 
 /// Trains MLP-BC.
 pub fn bc(args: &TrainBcArgs) -> Result<()> {
+    if let Some(mut shards) = super::sweep::collect_shards(&args.common.dataset)? {
+        // A collect sweep: its first shard is the dataset, the others go with it.
+        let mut a = args.clone();
+        a.common.dataset = shards.remove(0);
+        a.also_dataset.splice(0..0, shards);
+        return bc(&a);
+    }
     let c = &args.common;
     let cfg = BcConfig {
         condition: c.condition(),

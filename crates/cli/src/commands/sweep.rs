@@ -1,4 +1,4 @@
-//! `sweep run|status|summary|task`: any `train …` or `eval …` command over a grid of its flags ×
+//! `sweep run|status|summary|task`: any `train …`, `eval …` or `collect …` command over a grid of its flags ×
 //! seeds, launched here (one point after another) or on Slurm (one job array), followed and
 //! summarised across seeds. The engine's data (spec, state files, Slurm calls, statistics) is in
 //! `wiresort-sweep`; this module runs points through the CLI's own dispatch.
@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use wiresort_sweep::slurm::{self, SlurmOptions};
-use wiresort_sweep::spec::{CommandKind, run_dir};
+use wiresort_sweep::spec::{CommandKind, run_dir, shard_file};
 use wiresort_sweep::state::point_result;
 use wiresort_sweep::{Axis, FinalEval, Point, PointState, PointStatus, SweepSpec};
 
@@ -154,7 +154,7 @@ pub fn launch(spec: &SweepSpec, dir: &Path, launch: &LaunchArgs, files: &[(&str,
     for (name, bytes) in files {
         wiresort_io::atomic_write(&dir.join(name), bytes)?;
     }
-    let todo: Vec<&Point> = spec.points.iter().filter(|p| !is_done(&dir, p)).collect();
+    let todo: Vec<&Point> = spec.points.iter().filter(|p| !is_done(spec, &dir, p)).collect();
     println!(
         "sweep {}: {} points ({} grid points × {} seeds), {} to run",
         dir.display(),
@@ -237,9 +237,12 @@ fn claim_dir(spec: &SweepSpec, dir: &Path) -> Result<()> {
     Ok(())
 }
 
-fn is_done(dir: &Path, p: &Point) -> bool {
+fn is_done(spec: &SweepSpec, dir: &Path, p: &Point) -> bool {
     matches!(PointState::load(dir, p), Ok(Some(s)) if s.status == PointStatus::Done)
-        && matches!(point_result(dir, p), Ok(Some(_)))
+        && match spec.kind {
+            CommandKind::Collect => shard_file(dir, p).is_file(),
+            _ => matches!(point_result(dir, p), Ok(Some(_))),
+        }
 }
 
 /// Point indices whose latest Slurm task is queued or running.
@@ -267,6 +270,54 @@ pub fn task(a: &SweepTaskArgs) -> Result<()> {
     run_point(&spec, &dir, &p)
 }
 
+/// The shard files of the `collect` sweep in `dir`, when `dir` is one (`None` for a dataset
+/// file); an error when a shard is missing, naming the sweep to continue.
+pub fn collect_shards(dir: &Path) -> Result<Option<Vec<PathBuf>>> {
+    if !dir.join(wiresort_sweep::spec::SPEC_JSON).is_file() {
+        return Ok(None);
+    }
+    let spec = SweepSpec::load(dir)?;
+    if spec.kind != CommandKind::Collect {
+        bail!(
+            "{} is a sweep of `{}`, not of `collect`: give a dataset file or a collect sweep",
+            dir.display(),
+            spec.command.join(" ")
+        );
+    }
+    let files = wiresort_sweep::spec::shard_files(&spec, dir);
+    if let Some(missing) = files.iter().find(|f| !f.is_file()) {
+        bail!(
+            "{}: shard {} is not collected yet; finish the sweep first (run the same `wiresort sweep run` again, or `wiresort sweep status {}`)",
+            dir.display(),
+            missing.display(),
+            dir.display()
+        );
+    }
+    Ok(Some(files))
+}
+
+/// The shards of a `collect` sweep: demos and transitions of each one written, and how to train
+/// on them together.
+fn print_shards(spec: &SweepSpec, dir: &Path) -> Result<()> {
+    let (mut demos, mut transitions, mut done) = (0usize, 0u64, 0usize);
+    for p in &spec.points {
+        let path = shard_file(dir, p);
+        if !path.is_file() {
+            println!("{:<24} not collected yet", p.name);
+            continue;
+        }
+        let s = wiresort_dataset::summarize(&wiresort_dataset::DemoFile::open(&path)?)?;
+        println!("{:<24} {:>6} demos {:>9} transitions  {}", p.name, s.demos, s.transitions, path.display());
+        (demos, transitions, done) = (demos + s.demos, transitions + s.transitions as u64, done + 1);
+    }
+    println!(
+        "{done} of {} shards: {demos} demos, {transitions} transitions; train on them together with `wiresort train bc --dataset {}`",
+        spec.points.len(),
+        dir.display()
+    );
+    Ok(())
+}
+
 /// Runs a point's command and, for a training, its final evaluation, recording its state. A
 /// point whose run dir holds its trainer's resumable state resumes from it; one that only left
 /// other files starts over (`--force`); a finished training is not run again; a done point, or
@@ -276,7 +327,7 @@ fn run_point(spec: &SweepSpec, dir: &Path, p: &Point) -> Result<()> {
         println!("point {} is being run by another process (its lock is held); left alone", p.name);
         return Ok(());
     };
-    if is_done(dir, p) {
+    if is_done(spec, dir, p) {
         println!("point {} is done", p.name);
         return Ok(());
     }
@@ -312,6 +363,14 @@ fn run_point(spec: &SweepSpec, dir: &Path, p: &Point) -> Result<()> {
             CommandKind::Eval => {
                 args.extend(["--force".into(), "--workers".into(), threads.clone()]);
                 crate::dispatch(&args)?;
+            }
+            CommandKind::Collect => {
+                // A shard is written atomically: one that exists is complete (an interrupted
+                // collection left none and runs again from its first episode).
+                if !shard_file(dir, p).is_file() {
+                    args.extend(["--workers".into(), threads.clone()]);
+                    crate::dispatch(&args)?;
+                }
             }
         }
         Ok(())
@@ -446,6 +505,10 @@ pub fn summary(a: &SweepDirArgs) -> Result<()> {
 }
 
 fn print_summary(spec: &SweepSpec, dir: &Path) -> Result<Vec<wiresort_sweep::GroupSummary>> {
+    if spec.kind == CommandKind::Collect {
+        print_shards(spec, dir)?;
+        return Ok(Vec::new());
+    }
     let groups = wiresort_sweep::summarise(spec, dir)?;
     let path = dir.join(wiresort_sweep::summary::SUMMARY_JSON);
     wiresort_io::atomic_write(&path, serde_json::to_string_pretty(&groups)?.as_bytes())?;
