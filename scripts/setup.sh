@@ -77,8 +77,9 @@ fi
 ln -sfn "$("$TOOLS_VENV/bin/python" -c 'import torch, os; print(os.path.dirname(torch.__file__))')" "$ROOT/third_party/libtorch"
 
 # The Python package's build and test tools, pinned: maturin builds crates/python into a wheel;
-# Gymnasium is its API; pytest, h5py and Stable-Baselines3 run its tests (tests/python).
-PY_TOOLS=("maturin==1.16.0" "gymnasium==1.4.0" "pytest==9.2.0" "h5py==3.16.0" "stable-baselines3==2.9.2")
+# Gymnasium is its API; pytest, h5py and Stable-Baselines3 run its tests (tests/python), and
+# TensorBoard reads back the event files of training runs (tests/python/test_tensorboard.py).
+PY_TOOLS=("maturin==1.16.0" "gymnasium==1.4.0" "pytest==9.2.0" "h5py==3.16.0" "stable-baselines3==2.9.2" "tensorboard==2.22.0")
 if ! "$TOOLS_VENV/bin/python" - "${PY_TOOLS[@]}" <<'PY' 2>/dev/null
 import sys
 from importlib.metadata import version

@@ -58,7 +58,7 @@ def test_the_object_count_under_any_name_takes_that_counts_defaults():
     with pytest.raises(ValueError, match=r"config field `wires`: 9 is not in 1..=8"):
         gym.make("wiresort/Wires-N2-v0", wires=9)
     with pytest.raises(ValueError, match=r"given twice"):
-        wiresort.make_config("cables", 2, wires=3, objects=3)
+        wiresort.make_config("cables", 2, wires=3, sticks=3)
     three = wiresort.make_config("cables", 2, wires=3)
     assert three == wiresort.make_config("cables", 3)
     assert three["cables"]["comb"] == "solid" and three["horizon"] == 550

@@ -21,6 +21,10 @@ struct Cli {
     /// No progress bars or progress lines (results and errors are still printed).
     #[arg(long, global = true)]
     quiet: bool,
+    /// No TensorBoard event files beside the training commands' metrics.jsonl (written by
+    /// default: `tensorboard --logdir runs/` shows a run while it trains).
+    #[arg(long, global = true)]
+    no_tensorboard: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -224,14 +228,17 @@ impl TaskArgs {
 pub(crate) fn dispatch(args: &[String]) -> Result<()> {
     let cli = Cli::try_parse_from(std::iter::once("wiresort".to_string()).chain(args.iter().cloned()))
         .map_err(|e| anyhow::anyhow!("wiresort {}: {}", args.join(" "), e.render().to_string().trim()))?;
-    let quiet = progress::quiet();
-    let result = run(Cli { quiet: cli.quiet || quiet, ..cli });
+    let (quiet, tensorboard) = (progress::quiet(), wiresort_io::metrics::tensorboard());
+    let result =
+        run(Cli { quiet: cli.quiet || quiet, no_tensorboard: cli.no_tensorboard || !tensorboard, ..cli });
     progress::set_quiet(quiet);
+    wiresort_io::metrics::set_tensorboard(tensorboard);
     result
 }
 
 fn run(cli: Cli) -> Result<()> {
     progress::set_quiet(cli.quiet);
+    wiresort_io::metrics::set_tensorboard(!cli.no_tensorboard);
     match cli.command {
         Command::Env(EnvCommand::Info(a)) => commands::env::info(&a),
         Command::Env(EnvCommand::Rollout(a)) => commands::env::rollout(&a),

@@ -7,9 +7,13 @@
 //! - [`guard`]: what a command may write: a new file (`collect --out`), a run directory
 //!   (`train --out`), or files in a directory that a manifest says wiresort created there
 //!   (`report`, `render`, `sweep`). Anything else is refused unless the user says `--force`.
+//! - [`metrics`]: a run's `metrics.jsonl` and its TensorBoard event files ([`events`]), written
+//!   record by record.
 
 pub mod atomic;
+pub mod events;
 pub mod guard;
+pub mod metrics;
 
 use std::path::PathBuf;
 
@@ -17,6 +21,7 @@ pub use atomic::{
     Existing, TempPath, atomic_write, atomic_write_as, install_signal_cleanup, remove_stale_temps,
 };
 pub use guard::{OwnedFiles, check_new_file, check_run_dir};
+pub use metrics::{Kept, MetricsLog};
 
 /// Errors of output handling.
 #[derive(Debug, thiserror::Error)]

@@ -13,7 +13,6 @@
 //!   the same weights as an uninterrupted run.
 
 use std::collections::BTreeMap;
-use std::io::Write;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
@@ -390,16 +389,10 @@ pub fn fit(
     };
     // metrics.jsonl keeps exactly the finished epochs (a kill after a line but before the state
     // was saved re-runs that epoch).
-    let metrics_path = run_dir.join("metrics.jsonl");
-    let kept: String = if resume {
-        let text = std::fs::read_to_string(&metrics_path).unwrap_or_default();
-        text.lines().take(p.epoch).map(|l| format!("{l}\n")).collect()
-    } else {
-        String::new()
-    };
-    std::fs::write(&metrics_path, kept).map_err(io(&metrics_path))?;
-    let mut metrics =
-        std::fs::OpenOptions::new().append(true).open(&metrics_path).map_err(io(&metrics_path))?;
+    let mut metrics = wiresort_io::MetricsLog::open(
+        run_dir,
+        if resume { wiresort_io::Kept::Lines(p.epoch) } else { wiresort_io::Kept::Nothing },
+    )?;
 
     let n = obj.samples();
     let device = obj.vars().device();
@@ -463,8 +456,8 @@ pub fn fit(
             lr: cosine_lr(cfg.lr, p.step, total_steps),
             best: is_best,
         };
-        let line = serde_json::to_string(&m).map_err(|e| PolicyError::Invalid(e.to_string()))?;
-        writeln!(metrics, "{line}").map_err(io(&metrics_path))?;
+        let record = serde_json::to_value(&m).map_err(|e| PolicyError::Invalid(e.to_string()))?;
+        metrics.append(&record, epoch as u64)?;
         p.epoch = epoch;
         save_state(&state_path, obj, &opt, &p)?;
         if on_epoch(&m).is_break() {

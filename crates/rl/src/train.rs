@@ -14,7 +14,6 @@
 //! there: the continuation equals an uninterrupted run.
 
 use std::collections::BTreeMap;
-use std::io::Write;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -24,6 +23,7 @@ use serde::{Deserialize, Serialize};
 use tch::{Device, Tensor};
 use wiresort_env::rng::derive_seed;
 use wiresort_env::{Action, EnvConfig, Rng, Step, WireSortEnv};
+use wiresort_io::{Kept, MetricsLog};
 use wiresort_policy::fit::{seeded_init, write_or_check_config};
 use wiresort_policy::parallel::run_parts;
 use wiresort_policy::{Normalizer, PolicyBatch, load_policy_batch};
@@ -41,7 +41,7 @@ pub const STATE: &str = "train_state.safetensors";
 /// Training-state scalars.
 pub const STATE_JSON: &str = "train_state.json";
 /// Metrics log.
-pub const METRICS: &str = "metrics.jsonl";
+pub const METRICS: &str = wiresort_io::metrics::METRICS_JSONL;
 /// Bins of the residual histogram over [−1, 1] (residual units, before α).
 pub const HIST_BINS: usize = 20;
 /// Config fields that `--resume` may change: how long the run goes on, how often it logs and
@@ -300,12 +300,6 @@ pub struct RunSummary {
     pub stopped: bool,
 }
 
-fn append_record(path: &Path, r: &Record) -> Result<(), RlError> {
-    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(path).map_err(io(path))?;
-    let line = serde_json::to_string(r).map_err(|e| RlError::Config(e.to_string()))?;
-    writeln!(f, "{line}").map_err(io(path))
-}
-
 fn finite(what: &str, v: f64, step: u64) -> Result<(), RlError> {
     if v.is_finite() { Ok(()) } else { Err(RlError::NonFinite { what: what.into(), step }) }
 }
@@ -400,15 +394,14 @@ pub fn train(
         metrics_len: 0,
         wall_s: 0.0,
     };
-    let metrics = out.join(METRICS);
-    if spec.resume {
+    let kept = if spec.resume {
         p = load_state(out, &mut agent, &mut online, cfg)?;
         // Drop records written after the checkpoint: the continuation writes them again.
-        let f = std::fs::OpenOptions::new().write(true).open(&metrics).map_err(io(&metrics))?;
-        f.set_len(p.metrics_len).map_err(io(&metrics))?;
+        Kept::Bytes(p.metrics_len)
     } else {
-        std::fs::write(&metrics, "").map_err(io(&metrics))?;
-    }
+        Kept::Nothing
+    };
+    let mut metrics = MetricsLog::open(out, kept)?;
     let model = env_cfg.compile_model().map_err(wiresort_env::EnvError::from)?;
     let mut workers: Vec<Worker> = (0..cfg.envs)
         .map(|i| -> Result<Worker, RlError> {
@@ -568,7 +561,11 @@ pub fn train(
         }
         let mut stop = false;
         for r in &records {
-            append_record(&metrics, r)?;
+            let step = match r {
+                Record::Train(t) => t.env_steps,
+                Record::Eval(e) => e.env_steps,
+            };
+            metrics.append(&serde_json::to_value(r).map_err(|e| RlError::Config(e.to_string()))?, step)?;
             stop |= on_record(r).is_break();
         }
         if stop {
@@ -583,7 +580,7 @@ pub fn train(
             p.worker_episodes = workers.iter().map(|w| w.episode).collect();
             (p.explore_rng, p.batch_rng, p.update_rng) =
                 (explore_rng.state(), batch_rng.state(), update_rng.state());
-            p.metrics_len = std::fs::metadata(&metrics).map_err(io(&metrics))?.len();
+            p.metrics_len = metrics.len()?;
             save_state(out, &agent, &online, &p)?;
             save_policy(
                 out,
