@@ -139,7 +139,7 @@ pub fn collect_driven(
 ) -> Result<CollectReport, DatasetError> {
     let start = Instant::now();
     opts.env.validate().map_err(wiresort_env::EnvError::from)?;
-    let n = opts.env.sticks;
+    let n = opts.env.objects;
     let perms = permutations(n);
     let k = perms.len();
     if opts.order == OrderMode::Paired && !opts.demos.is_multiple_of(k) {

@@ -66,7 +66,7 @@ impl DemoFile {
         if map != layout.to_json() {
             return Err(invalid(
                 "/data.obs_index_map",
-                format!("does not match the {}-stick layout of this build", env_config.sticks),
+                format!("does not match the {}-stick layout of this build", env_config.objects),
             ));
         }
         let meta = DatasetMeta {
@@ -234,7 +234,7 @@ impl DemoFile {
                 reason: format!("label {bad} is not a phase"),
             });
         }
-        if let Some(bad) = demo.active.iter().find(|&&v| v as usize >= self.meta.env_config.sticks) {
+        if let Some(bad) = demo.active.iter().find(|&&v| v as usize >= self.meta.env_config.objects) {
             return Err(DatasetError::Invalid {
                 path: p.clone(),
                 object: format!("{object}/active"),

@@ -72,7 +72,7 @@ pub fn summarize(f: &DemoFile) -> Result<Summary, DatasetError> {
         demos: f.len(),
         transitions: f.total(),
         obs_dim: m.obs_layout.dim(),
-        sticks: m.env_config.sticks,
+        sticks: m.env_config.objects,
         success_rate: ok as f64 / n,
         length_mean: lens.iter().sum::<usize>() as f64 / n,
         length_min: lens.iter().copied().min().unwrap_or(0),

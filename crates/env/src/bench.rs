@@ -89,7 +89,7 @@ pub fn bench_env(
     let cpu = process_cpu_seconds() - cpu0;
     let total = rounds * n;
     Ok(BenchReport {
-        sticks: config.sticks,
+        sticks: config.objects,
         envs: n,
         threads: venv.threads(),
         steps: total,

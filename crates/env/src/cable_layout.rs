@@ -161,7 +161,7 @@ fn bridge_heights(lines: &[Vec<Point>], layers: &[usize], seg: f64, lift: f64) -
 /// reset whose settled layout fails [`settled_clear`] takes the next attempt).
 pub fn sample_layout(config: &EnvConfig, seed: u64, attempt: u64) -> Result<CableLayout, EnvError> {
     let c = config.cable_task();
-    let n = config.sticks;
+    let n = config.objects;
     let mut noise = Rng::substream(seed, "arm_noise", &[]);
     let mut arm_q = HOME_QPOS;
     if config.init_noise > 0.0 {

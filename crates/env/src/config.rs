@@ -50,8 +50,8 @@ pub struct EnvConfig {
     pub task: TaskKind,
     /// Number of objects (sticks, or wires for `task = "cables"`), 1..=8. JSON reads it as
     /// `objects`, `sticks` or `wires` and writes `sticks` (so files keep their bytes).
-    #[serde(alias = "wires", alias = "objects")]
-    pub sticks: usize,
+    #[serde(rename = "sticks", alias = "wires", alias = "objects")]
+    pub objects: usize,
     /// Episode length in control steps (20 Hz).
     pub horizon: usize,
     /// Reward mode.
@@ -96,7 +96,7 @@ impl Default for EnvConfig {
     fn default() -> Self {
         Self {
             task: TaskKind::Sticks,
-            sticks: 1,
+            objects: 1,
             horizon: 500,
             reward: RewardMode::Shaped,
             success_bonus: 50.0,
@@ -161,7 +161,7 @@ impl EnvConfig {
     /// The default configuration for `sticks` sticks.
     pub fn for_sticks(sticks: usize) -> Self {
         Self {
-            sticks,
+            objects: sticks,
             horizon: Self::stick_horizon(sticks),
             goal_clearance: Self::stick_goal_clearance(sticks),
             ..Self::default()
@@ -222,7 +222,7 @@ impl EnvConfig {
     pub fn for_cables(wires: usize) -> Self {
         Self {
             task: TaskKind::Cables,
-            sticks: wires,
+            objects: wires,
             horizon: Self::cable_horizon(wires),
             cables: Some(CableTaskConfig { comb: Self::cable_comb(wires), ..CableTaskConfig::default() }),
             ..Self::default()
@@ -241,8 +241,8 @@ impl EnvConfig {
     /// Compiles the scene this configuration simulates (sticks, or wires with their plugin).
     pub fn compile_model(&self) -> Result<wiresort_sim::SharedModel, wiresort_sim::SimError> {
         match self.task {
-            TaskKind::Sticks => wiresort_sim::compile_scene(self.sticks),
-            TaskKind::Cables => self.cable_task().scene(self.sticks).compile(),
+            TaskKind::Sticks => wiresort_sim::compile_scene(self.objects),
+            TaskKind::Cables => self.cable_task().scene(self.objects).compile(),
         }
     }
 
@@ -270,14 +270,14 @@ impl EnvConfig {
     pub fn init_regions(&self) -> Vec<InitRegion> {
         self.init_regions
             .clone()
-            .unwrap_or_else(|| (0..self.sticks).map(|i| default_init_region(i, self.sticks)).collect())
+            .unwrap_or_else(|| (0..self.objects).map(|i| default_init_region(i, self.objects)).collect())
     }
 
     /// Goal bands, one per stick (defaults filled in).
     pub fn goal_regions(&self) -> Vec<Rect> {
         self.goal_regions
             .clone()
-            .unwrap_or_else(|| (0..self.sticks).map(|i| default_goal_region(i, self.sticks)).collect())
+            .unwrap_or_else(|| (0..self.objects).map(|i| default_goal_region(i, self.objects)).collect())
     }
 
     /// The configuration with every default filled in (what runs record).
@@ -314,8 +314,8 @@ impl EnvConfig {
     /// Checks every value; the error names the offending field.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let bad = |field: String, reason: String| Err(ConfigError::Invalid { field, reason });
-        if self.sticks == 0 || self.sticks > MAX_STICKS {
-            return bad("objects".into(), format!("{} is not in 1..={MAX_STICKS}", self.sticks));
+        if self.objects == 0 || self.objects > MAX_STICKS {
+            return bad("objects".into(), format!("{} is not in 1..={MAX_STICKS}", self.objects));
         }
         if self.horizon == 0 {
             return bad("horizon".into(), "must be at least 1 step".into());
@@ -351,7 +351,7 @@ impl EnvConfig {
                         "is a stick-task setting; the wire task's layout is under `cables`".into(),
                     );
                 }
-                return self.cable_task().validate(self.sticks);
+                return self.cable_task().validate(self.objects);
             }
             TaskKind::Sticks => {
                 if self.cables.is_some() {
@@ -381,8 +381,8 @@ impl EnvConfig {
             ("goal_regions", self.goal_regions.as_ref().map(Vec::len)),
         ];
         for (name, len) in counts {
-            if let Some(len) = len.filter(|&l| l != self.sticks) {
-                return bad(name.into(), format!("has {len} entries for {} sticks", self.sticks));
+            if let Some(len) = len.filter(|&l| l != self.objects) {
+                return bad(name.into(), format!("has {len} entries for {} sticks", self.objects));
             }
         }
         for (i, r) in self.init_regions().iter().enumerate() {

@@ -132,10 +132,10 @@ impl WireSortEnv {
             TaskKind::Sticks => (physics.sticks(), "sticks"),
             TaskKind::Cables => (physics.cables(), "wires"),
         };
-        if have != config.sticks {
+        if have != config.objects {
             return Err(EnvError::Config(crate::error::ConfigError::Invalid {
                 field: "sticks".into(),
-                reason: format!("{} but the model has {have} {kind}", config.sticks),
+                reason: format!("{} but the model has {have} {kind}", config.objects),
             }));
         }
         let layout = ObsLayout::for_config(&config);
@@ -220,7 +220,7 @@ impl WireSortEnv {
         if depth > 2.0 * c.material.radius {
             return Err(unstable(format!("contacts penetrate {:.1} mm", 1e3 * depth)));
         }
-        let speed = (0..self.config.sticks).map(|i| self.physics.cable_joint_speed(i)).fold(0.0, f64::max);
+        let speed = (0..self.config.objects).map(|i| self.physics.cable_joint_speed(i)).fold(0.0, f64::max);
         if speed.is_nan() || speed >= 5.0 {
             return Err(unstable(format!("a wire still turns at {speed:.1} rad/s")));
         }
@@ -282,7 +282,7 @@ impl WireSortEnv {
             TaskKind::Sticks => Vec::new(),
             TaskKind::Cables => {
                 let c = self.config.cable_task();
-                (0..self.config.sticks).map(|i| WireState::read(&self.physics, i, &c)).collect()
+                (0..self.config.objects).map(|i| WireState::read(&self.physics, i, &c)).collect()
             }
         }
     }
@@ -295,9 +295,9 @@ impl WireSortEnv {
             return String::new();
         }
         let c = self.config.cable_task();
-        let scene = c.scene(self.config.sticks);
+        let scene = c.scene(self.config.objects);
         let mut out = String::new();
-        for i in 0..self.config.sticks {
+        for i in 0..self.config.objects {
             let Some(r) = self.layout.range(&format!("wire{i}_end_pos")) else { continue };
             let (end, exit) = (&self.last_obs[r], scene.exit(i).offset);
             let d = (0..3).map(|j| (f64::from(end[j]) - exit[j]).powi(2)).sum::<f64>().sqrt();
@@ -316,7 +316,7 @@ impl WireSortEnv {
     /// state, empty for sticks).
     fn stick_errors(&self, wires: &[WireState]) -> (Vec<StickError>, Vec<bool>) {
         let errors: Vec<StickError> = match self.config.task {
-            TaskKind::Sticks => (0..self.config.sticks)
+            TaskKind::Sticks => (0..self.config.objects)
                 .map(|i| {
                     let goal = self.physics.goal_pose(i);
                     task::stick_error(&self.physics.stick_pose(i), &goal.pos, self.config.goal_yaw)
@@ -351,7 +351,7 @@ impl WireSortEnv {
         o.extend_from_slice(&fqd);
         match self.config.task {
             TaskKind::Sticks => {
-                for i in 0..self.config.sticks {
+                for i in 0..self.config.objects {
                     let s = p.stick_pose(i);
                     o.extend_from_slice(&s.pos);
                     o.extend_from_slice(&s.quat);
@@ -377,8 +377,8 @@ impl WireSortEnv {
     /// Privileged state for scripted experts (the oracle).
     pub fn privileged(&self) -> PrivilegedState {
         let p = &self.physics;
-        let n = if self.config.task == TaskKind::Sticks { self.config.sticks } else { 0 };
-        let goals = (0..self.config.sticks).map(|i| p.goal_pose(i)).collect();
+        let n = if self.config.task == TaskKind::Sticks { self.config.objects } else { 0 };
+        let goals = (0..self.config.objects).map(|i| p.goal_pose(i)).collect();
         PrivilegedState {
             eef_pos: p.eef_pos(),
             eef_quat: p.eef_site_quat(),

@@ -105,8 +105,8 @@ impl ObsLayout {
     /// The layout of an environment configured by `config` (its task and object count).
     pub fn for_config(config: &crate::EnvConfig) -> Self {
         match config.task {
-            crate::TaskKind::Sticks => Self::new(config.sticks),
-            crate::TaskKind::Cables => Self::for_wires(config.sticks, config.cable_task().keypoints),
+            crate::TaskKind::Sticks => Self::new(config.objects),
+            crate::TaskKind::Cables => Self::for_wires(config.objects, config.cable_task().keypoints),
         }
     }
 

@@ -36,7 +36,7 @@ pub fn sample_placement(config: &EnvConfig, seed: u64) -> Result<Placement, EnvE
     let clearance = 2.0 * STICK_RADIUS + config.min_stick_gap;
 
     let mut rng = Rng::substream(seed, "goals", &[]);
-    let mut goals: Vec<Pose> = Vec::with_capacity(config.sticks);
+    let mut goals: Vec<Pose> = Vec::with_capacity(config.objects);
     for band in config.goal_regions() {
         let mut tries = 0;
         let pose = loop {
@@ -56,7 +56,7 @@ pub fn sample_placement(config: &EnvConfig, seed: u64) -> Result<Placement, EnvE
     }
 
     let mut rng = Rng::substream(seed, "sticks", &[]);
-    let mut sticks: Vec<Pose> = Vec::with_capacity(config.sticks);
+    let mut sticks: Vec<Pose> = Vec::with_capacity(config.objects);
     for (i, (region, goal)) in config.init_regions().iter().zip(&goals).enumerate() {
         let mut tries = 0;
         let pose = loop {

@@ -126,7 +126,7 @@ impl EnvConfig {
         let enc = |c: &Self| -> Result<Map<String, Value>, ConfigError> {
             Ok(as_object(serde_json::to_value(c.resolved()).map_err(|e| ConfigError::Parse(e.to_string()))?))
         };
-        let mut fields = diff(&enc(self)?, &enc(&Self::for_task(self.task, self.sticks))?);
+        let mut fields = diff(&enc(self)?, &enc(&Self::for_task(self.task, self.objects))?);
         set_count(&mut fields, objects);
         Self::resolve(self.task, &fields)
     }

@@ -15,7 +15,7 @@ fn field_of(e: &EnvError) -> String {
 #[test]
 fn the_wire_config_is_typed_and_names_bad_fields() {
     let c = EnvConfig::from_json(r#"{"task": "cables", "wires": 2}"#).unwrap();
-    assert_eq!((c.task, c.sticks), (TaskKind::Cables, 2));
+    assert_eq!((c.task, c.objects), (TaskKind::Cables, 2));
     assert!(EnvConfig::from_json(r#"{"task": "ropes"}"#).is_err(), "unknown task");
     let e = EnvConfig::from_json(r#"{"task": "cables", "cables": {"segmnts": 9}}"#).unwrap_err();
     assert!(e.to_string().contains("segmnts"), "{e}");

@@ -139,8 +139,10 @@ fn run_episode(worker: &mut Worker, index: usize, seed: u64) -> Result<EpisodeRe
     let mut tracker = PhaseTracker::for_env(oracle_cfg.clone(), &cfg, None);
     let mut expert = match actor {
         Actor::Oracle(orders) => {
-            let order =
-                orders.get(index % orders.len().max(1)).cloned().unwrap_or_else(|| (0..cfg.sticks).collect());
+            let order = orders
+                .get(index % orders.len().max(1))
+                .cloned()
+                .unwrap_or_else(|| (0..cfg.objects).collect());
             Some(Expert::for_episode(&order, env))
         }
         Actor::Learned(p) => {

@@ -87,7 +87,7 @@ impl OracleConfig {
     /// neighbours (N ≤ 2 keeps the study's centre grasp, and its datasets their bytes).
     pub fn for_env(env: &wiresort_env::EnvConfig) -> Self {
         match env.task {
-            wiresort_env::TaskKind::Sticks if env.sticks >= 3 => {
+            wiresort_env::TaskKind::Sticks if env.objects >= 3 => {
                 Self { grasp_slide: 0.06, crowded_open_width: 0.04, ..Self::default() }
             }
             wiresort_env::TaskKind::Sticks => Self::default(),

@@ -206,7 +206,7 @@ pub fn run_driven(
     cfg: &OracleConfig,
     driver: &mut dyn Driver,
 ) -> Result<Episode, OracleError> {
-    let n = env.config().sticks;
+    let n = env.config().objects;
     let mut sorted = plan.order.clone();
     sorted.sort_unstable();
     if sorted != (0..n).collect::<Vec<_>>() {

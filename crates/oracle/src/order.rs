@@ -24,7 +24,7 @@ impl OrderMode {
     /// ([`crate::episode::episode_order`]), so that their order depends on the layout.
     pub fn tracker_order(self, env: &wiresort_env::EnvConfig) -> Option<Vec<usize>> {
         let known = self == OrderMode::Fixed && env.task == wiresort_env::TaskKind::Sticks;
-        known.then(|| (0..env.sticks).collect())
+        known.then(|| (0..env.objects).collect())
     }
 
     /// The mode named `name` (as written by [`OrderMode::name`]), if any.

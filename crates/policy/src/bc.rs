@@ -309,7 +309,7 @@ pub fn train_bc_on(
         (norm, cfg.context.fit(cfg.condition, splits[0].0.view(), cfg.norm, blocks.count)?.1)
     } else {
         // One normaliser over every dataset's training inputs (they share the layout).
-        let sticks = f.meta().env_config.sticks;
+        let sticks = f.meta().env_config.objects;
         if let [(x, ..)] = &splits[..] {
             cfg.context.fit(cfg.condition, x.view(), cfg.norm, sticks)?
         } else {

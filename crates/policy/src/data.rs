@@ -36,7 +36,7 @@ pub fn masked_demo(f: &DemoFile, name: &str) -> Result<wiresort_dataset::Demo, P
 impl Split {
     /// Loads the demos `names` of `f`.
     pub fn load(f: &DemoFile, names: &[String], cond: Condition) -> Result<Self, PolicyError> {
-        let sticks = f.meta().env_config.sticks;
+        let sticks = f.meta().env_config.objects;
         let mut s = Split { inputs: Vec::new(), actions: Vec::new(), phases: Vec::new() };
         for name in names {
             let d = masked_demo(f, name)?;

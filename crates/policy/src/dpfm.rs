@@ -189,7 +189,7 @@ pub fn train_dpfm(
     let (xt, yt, mt) = chunk_split(&train, h, cfg.stop_at_boundary)?;
     let (xv, yv, mv) = chunk_split(&valid, h, cfg.stop_at_boundary)?;
     let (input_norm, context) =
-        cfg.context.fit(cfg.condition, xt.view(), cfg.norm, f.meta().env_config.sticks)?;
+        cfg.context.fit(cfg.condition, xt.view(), cfg.norm, f.meta().env_config.objects)?;
     let train_actions = train.flat_actions()?;
     let action_norm = Normalizer::fit(NormKind::Minmax, train_actions.view());
     let blocks = Some(f.meta().obs_layout.object_blocks());

@@ -209,7 +209,7 @@ impl VecEnv {
         let cfg = parse_config(config_json)?;
         let inner = wiresort_env::VecEnv::new(cfg, num_envs, threads).map_err(value_error)?;
         let obs_dim = inner.env(0).obs_dim();
-        let objects = inner.env(0).config().sticks;
+        let objects = inner.env(0).config().objects;
         Ok(Self { inner, obs_dim, objects })
     }
 

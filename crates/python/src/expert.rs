@@ -23,7 +23,7 @@ impl Expert {
     #[new]
     #[pyo3(signature = (env, order = None))]
     fn new(env: PyRef<'_, Env>, order: Option<Vec<usize>>) -> PyResult<Self> {
-        let n = env.env.config().sticks;
+        let n = env.env.config().objects;
         let order = order.unwrap_or_else(|| (0..n).collect());
         let mut sorted = order.clone();
         sorted.sort_unstable();

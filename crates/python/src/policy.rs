@@ -131,10 +131,10 @@ pub fn evaluate(
                 return Err(PyValueError::new_err(format!(
                     "the config describes the {} task with {} object(s), but {} was trained on the {} task with {}",
                     cfg.task.name(),
-                    cfg.sticks,
+                    cfg.objects,
                     path.display(),
                     trained.task.name(),
-                    trained.sticks
+                    trained.objects
                 )));
             }
             cfg

@@ -298,7 +298,7 @@ pub fn geometry_png(path: &Path, cfg: &wiresort_env::EnvConfig, samples: usize) 
     let root = canvas(path, (700, 700))?;
     let draw = || -> Result<(), String> {
         let mut chart = ChartBuilder::on(&root)
-            .caption(format!("Task geometry, N = {} (top view)", cfg.sticks), ("sans-serif", 20))
+            .caption(format!("Task geometry, N = {} (top view)", cfg.objects), ("sans-serif", 20))
             .margin(15)
             .x_label_area_size(40)
             .y_label_area_size(60)
@@ -354,7 +354,7 @@ fn draw_wire_layouts<'a, DB: DrawingBackend + 'a>(
     samples: usize,
 ) -> Result<(), String> {
     let c = cfg.cable_task();
-    let n = cfg.sticks;
+    let n = cfg.objects;
     for s in 0..samples as u64 {
         let layout = wiresort_env::cable_layout::sample_layout(cfg, s, 0).map_err(|e| e.to_string())?;
         for (i, line) in layout.polylines.iter().enumerate() {

@@ -81,7 +81,7 @@ pub fn load_any(dir: &Path, device: Device, layout: &ObsLayout) -> Result<Box<dy
 
 /// The stick count a run dir's policy was trained for (RL or BC).
 pub fn run_sticks(dir: &Path) -> Result<usize, RlError> {
-    Ok(run_task(dir)?.sticks)
+    Ok(run_task(dir)?.objects)
 }
 
 /// The task a BC or RL run dir was trained on.

@@ -49,8 +49,8 @@ pub fn info(args: &InfoArgs) -> Result<()> {
     let map = env.obs_index_map();
     if args.json {
         let v = serde_json::json!({
-            "objects": cfg.sticks,
-            "sticks": cfg.sticks,
+            "objects": cfg.objects,
+            "sticks": cfg.objects,
             "obs_dim": env.obs_dim(),
             "action_dim": env.action_dim(),
             "index_map": map.to_json(),
@@ -59,7 +59,7 @@ pub fn info(args: &InfoArgs) -> Result<()> {
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        println!("sticks      {}", cfg.sticks);
+        println!("sticks      {}", cfg.objects);
         println!("obs_dim     {}", env.obs_dim());
         println!("action_dim  {}  (dx, dy, dz, droll, dpitch, dyaw, grip; +grip closes)", env.action_dim());
         println!("mujoco      {}", wiresort_sim::mujoco_version());

@@ -612,7 +612,7 @@ pub fn checkpoint_task_at(
     trained: wiresort_env::EnvConfig,
     any_count: bool,
 ) -> Result<wiresort_env::EnvConfig> {
-    let sticks = trained.sticks;
+    let sticks = trained.objects;
     if any_count
         && task.config.is_none()
         && task.task.is_none_or(|t| wiresort_env::TaskKind::from(t) == trained.task)
@@ -643,7 +643,7 @@ pub fn checkpoint_task_at(
                 "--config {} describes the {} task with {} object(s) ({} observation values), but {} was trained on the {} task with {sticks} ({})",
                 c.display(),
                 cfg.task.name(),
-                cfg.sticks,
+                cfg.objects,
                 got.dim(),
                 dir.display(),
                 trained.task.name(),
@@ -733,7 +733,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         _ => label,
     };
     tch::set_num_threads(1);
-    let sticks = env_cfg.sticks;
+    let sticks = env_cfg.objects;
     let order_mode: wiresort_oracle::OrderMode = args.order.unwrap_or(Order::Fixed).into();
     // Execution overrides go to the MLP-BC or the DPFM loader by the checkpoint's model (read once).
     let mlp_checkpoint = args.checkpoint.as_deref().is_some_and(|dir| {

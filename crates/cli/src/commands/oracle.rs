@@ -88,7 +88,7 @@ pub fn stats(args: &StatsArgs) -> Result<()> {
     let env_cfg = args.task.load()?;
     let oracle_cfg = expert_config(&env_cfg, expert)?;
     let mode: OrderMode = args.order.into();
-    let plans = plan(mode, env_cfg.sticks, args.seed, args.episodes);
+    let plans = plan(mode, env_cfg.objects, args.seed, args.episodes);
     let bar = episode_bar(plans.len());
     let successes = AtomicUsize::new(0);
     let start = Instant::now();
@@ -130,7 +130,7 @@ pub fn stats(args: &StatsArgs) -> Result<()> {
         .map(|e| (e.seed, e.order.clone(), e.phases.last().map_or("none", |p| p.name()).to_string()))
         .collect();
     let report = serde_json::json!({
-        "sticks": env_cfg.sticks,
+        "sticks": env_cfg.objects,
         "order": mode.name(),
         "episodes": episodes.len(),
         "success_rate": ok.len() as f64 / n,
@@ -150,7 +150,7 @@ pub fn stats(args: &StatsArgs) -> Result<()> {
     } else {
         println!(
             "oracle, {} object(s), {} order, {} episodes, seed {}: success {:.1} %, length {:.1} ± {:.1} (max {}, p99 of successes {p99}), tracker agreement {:.2} %, {:.1} s",
-            env_cfg.sticks,
+            env_cfg.objects,
             mode.name(),
             episodes.len(),
             args.seed,

@@ -118,7 +118,7 @@ pub fn render(
         Source::Checkpoint(d) => wiresort_rl::policy::run_task(d)?,
         Source::Oracle(cfg) => cfg.as_ref().clone(),
     };
-    let sticks = config.sticks;
+    let sticks = config.objects;
     let layout = ObsLayout::for_config(&config);
     let mut policy: Option<Box<dyn Policy>> = match source {
         Source::Checkpoint(d) => Some(wiresort_rl::policy::load_any(d, tch::Device::Cpu, &layout)?),
