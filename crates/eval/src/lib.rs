@@ -229,7 +229,10 @@ pub fn evaluate_audited(
                     Ok(Worker { env, actor: make_actor()?, audit })
                 },
                 |state, i| {
-                    let worker = state.as_mut().map_err(|e| EvalError::Setup(e.to_string()))?;
+                    let worker = state.as_mut().map_err(|e| match e {
+                        EvalError::Setup(m) => EvalError::Setup(m.clone()),
+                        e => EvalError::Setup(e.to_string()),
+                    })?;
                     let r = run_episode(worker, i, eval_seed(seed, i))?;
                     on_done(&r);
                     Ok(r)
