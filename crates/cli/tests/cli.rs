@@ -375,7 +375,7 @@ fn train_bc_and_dpfm_then_eval_smoke() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(stdout_json(&wiresort(&["dataset", "info", g, "--json"]))["demos"], 3);
     let o = wiresort(&[&dagger[..], &["--seed", "4", "--force"]].concat());
-    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--seed"));
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("another seed"));
     assert_eq!(
         stdout_json(&wiresort(&["dataset", "info", g, "--json"]))["demos"],
         3,

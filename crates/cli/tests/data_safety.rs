@@ -64,12 +64,12 @@ fn collect_refuses_to_replace_a_dataset_and_empty_or_clashing_outputs() {
     assert!(std::fs::read(&out).unwrap().starts_with(b"\x89HDF"), "replaced by a dataset");
 
     let err = refused(&collect(&d.join("e.h5"), &["--episodes", "0"]));
-    assert!(err.contains("--episodes") && err.contains("at least one"), "{err}");
+    assert!(err.contains("episodes") && err.contains("at least one"), "{err}");
     assert!(!d.join("e.h5").exists(), "nothing written");
 
     let f = d.join("f.h5");
     let err = refused(&collect(&f, &["--save-failures", s(&f)]));
-    assert!(err.contains("--save-failures"), "{err}");
+    assert!(err.contains("failures file"), "{err}");
     let fail = d.join("fail.h5");
     std::fs::write(&fail, b"x").unwrap();
     let err = refused(&collect(&f, &["--save-failures", s(&fail)]));
@@ -210,7 +210,7 @@ fn trainers_write_only_into_new_empty_or_their_own_run_dirs() {
 
     // Evaluation: options that contradict the checkpoint are refused, not overridden.
     let err = refused(&wiresort(&["eval", "--checkpoint", s(&run), "--sticks", "2", "--episodes", "1"]));
-    assert!(err.contains("--sticks 2") && err.contains("1 object"), "{err}");
+    assert!(err.contains("--objects 2") && err.contains("1 object"), "{err}");
     let cfg = d.join("two.json");
     std::fs::write(&cfg, r#"{"sticks": 2}"#).unwrap();
     let err = refused(&wiresort(&["eval", "--checkpoint", s(&run), "--config", s(&cfg), "--episodes", "1"]));
@@ -295,6 +295,6 @@ fn rollout_and_render_outputs_are_not_replaced_silently() {
     assert!(err.contains("episode_0.gif") && err.contains("not written by wiresort"), "{err}");
     assert_eq!(std::fs::read(video.join("episode_0.gif")).unwrap(), b"my gif");
     let err = refused(&wiresort(&["render", "--checkpoint", s(&d), "--sticks", "2", "--out", s(&video)]));
-    assert!(err.contains("--sticks"), "{err}");
+    assert!(err.contains("--objects"), "{err}");
     std::fs::remove_dir_all(d).ok();
 }

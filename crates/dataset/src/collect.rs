@@ -111,7 +111,7 @@ fn included(
         path: path.to_path_buf(),
         object: object.into(),
         reason: format!(
-            "is {theirs}, this collection's is {ours}: --include takes a file of the same task and expert"
+            "is {theirs}, this collection's is {ours}: the demos to include must be of the same task and expert"
         ),
     };
     if m.env_config_hash != meta.env_config_hash {
@@ -145,14 +145,16 @@ pub fn collect_driven(
     if opts.order == OrderMode::Paired && !opts.demos.is_multiple_of(k) {
         return Err(DatasetError::Invalid {
             path: opts.out.clone(),
-            object: "--episodes".into(),
-            reason: format!("paired order records every reset once per order: use a multiple of {k}"),
+            object: "episodes".into(),
+            reason: format!(
+                "paired order records every reset once per order: use a multiple of {k} episodes"
+            ),
         });
     }
     if opts.demos == 0 {
         return Err(DatasetError::Invalid {
             path: opts.out.clone(),
-            object: "--episodes".into(),
+            object: "episodes".into(),
             reason: "0 demos: a dataset needs at least one (nothing written)".into(),
         });
     }
@@ -162,15 +164,15 @@ pub fn collect_driven(
     if opts.failures_out.as_deref().is_some_and(|f| same(f, &opts.out)) {
         return Err(DatasetError::Invalid {
             path: opts.out.clone(),
-            object: "--save-failures".into(),
-            reason: "is the same file as --out; give the failures a file of their own".into(),
+            object: "failures file".into(),
+            reason: "is the same file as the dataset; give the failures a file of their own".into(),
         });
     }
     let noise = opts.oracle.action_noise;
     if !(noise.is_finite() && noise >= 0.0) {
         return Err(DatasetError::Invalid {
             path: opts.out.clone(),
-            object: "--action-noise".into(),
+            object: "action noise".into(),
             reason: format!("{noise} must be a non-negative number"),
         });
     }
@@ -231,9 +233,9 @@ pub fn collect_driven(
         if let Some(p) = plans.iter().find(|p| base_seeds.contains(&p.seed)) {
             return Err(DatasetError::Invalid {
                 path: opts.out.clone(),
-                object: "--seed".into(),
+                object: "seed".into(),
                 reason: format!(
-                    "episode {} would reset like a demo of --include (reset seed {}): collect with another --seed",
+                    "episode {} would reset like an included demo (reset seed {}): collect with another seed",
                     p.index, p.seed
                 ),
             });

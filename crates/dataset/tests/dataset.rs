@@ -268,7 +268,7 @@ fn noisy_collection_keeps_expert_labels_and_replays_exactly() {
     assert_eq!(replay(&f, 0).unwrap().max_state_deviation, 0.0, "replay uses the executed actions");
     let bad =
         CollectOptions { oracle: OracleConfig { action_noise: -1.0, ..OracleConfig::default() }, ..opts };
-    assert!(collect(&bad, &|_| {}).unwrap_err().to_string().contains("--action-noise"));
+    assert!(collect(&bad, &|_| {}).unwrap_err().to_string().contains("action noise"));
     std::fs::remove_dir_all(d).ok();
 }
 
@@ -339,7 +339,7 @@ fn a_driven_collection_keeps_every_episode_after_the_included_demos() {
     assert!(b.meta().rounds.is_empty());
     let e = wiresort_dataset::collect_driven(&opts(&d.join("same.h5"), 5, 1), Some(&driven), &|_| {})
         .unwrap_err();
-    assert!(e.to_string().contains("--seed"), "{e}");
+    assert!(e.to_string().contains("another seed"), "{e}");
     // Another task's file is refused by name.
     let other = d.join("n2.h5");
     tiny(&other, 2, OrderMode::Fixed, 1, 1);

@@ -202,7 +202,8 @@ pub(crate) fn load_weights(vs: &mut nn::VarStore, dir: &Path) -> Result<(), Poli
     if !w.is_file() {
         return Err(PolicyError::Checkpoint {
             path: w,
-            message: "is missing: this run directory keeps its config and evaluations but not its weights".into(),
+            message: "is missing: this run directory keeps its config and evaluations but not its weights"
+                .into(),
         });
     }
     vs.load(&w).map_err(|e| PolicyError::Checkpoint { path: w.clone(), message: e.to_string() })
