@@ -28,6 +28,26 @@ impl TaskKind {
         }
     }
 
+    /// The camera viewpoint renders of this task are made from (`wiresort render`, Python's
+    /// `render()`, reports).
+    pub fn viewpoint(self) -> wiresort_sim::viewpoint::ViewPoint {
+        use wiresort_sim::viewpoint::ViewPoint;
+        match self {
+            TaskKind::Sticks => ViewPoint::TABLE_FRONT,
+            TaskKind::Cables => ViewPoint::WIRES,
+        }
+    }
+
+    /// Widths of the shared per-object encoder a behaviour-cloning MLP of this task gets by
+    /// default (empty: none): wires are keypoint chains, where the encoder pays (N = 2 fixed
+    /// order: 93 % with it, docs/results.md); sticks keep the study's flat MLP.
+    pub fn default_object_encoder(self) -> Vec<usize> {
+        match self {
+            TaskKind::Sticks => Vec::new(),
+            TaskKind::Cables => vec![64, 64],
+        }
+    }
+
     /// Whether this is the stick task (configs leave the default out of their JSON).
     pub fn is_sticks(&self) -> bool {
         *self == TaskKind::Sticks

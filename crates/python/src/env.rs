@@ -6,7 +6,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use wiresort_env::{Action, EnvConfig, EnvError, StepInfo, WireSortEnv};
 use wiresort_oracle::{OracleConfig, PhaseTracker};
-use wiresort_sim::render::{Renderer, ViewPoint};
+use wiresort_sim::render::Renderer;
 
 use crate::errors::value_error;
 
@@ -150,10 +150,7 @@ impl Env {
         height: usize,
     ) -> PyResult<Bound<'py, PyArrayDyn<u8>>> {
         if self.renderer.as_ref().is_none_or(|r| r.size() != (width, height)) {
-            let view = match self.env.config().task {
-                wiresort_env::TaskKind::Sticks => ViewPoint::TABLE_FRONT,
-                wiresort_env::TaskKind::Cables => ViewPoint::WIRES,
-            };
+            let view = self.env.config().task.viewpoint();
             self.renderer =
                 Some(Renderer::new(self.env.physics(), width, height, view).map_err(value_error)?);
         }

@@ -14,6 +14,7 @@ pub mod profile;
 #[cfg(feature = "render")]
 pub mod render;
 pub mod rotation;
+pub mod viewpoint;
 
 pub use error::{Divergence, SimError};
 pub use physics::{HOME_QPOS, Physics, Pose, SUBSTEPS, SharedModel, TIMESTEP, compile_scene};

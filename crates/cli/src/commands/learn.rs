@@ -382,10 +382,7 @@ pub struct TrainBcArgs {
 fn object_encoder(arg: Option<&[Option<usize>]>, dataset: &std::path::Path) -> Result<Option<Vec<usize>>> {
     let widths: Vec<usize> = match arg {
         Some(w) => w.iter().flatten().copied().collect(),
-        None => match wiresort_dataset::DemoFile::open(dataset)?.meta().env_config.task {
-            wiresort_env::TaskKind::Cables => vec![64, 64],
-            wiresort_env::TaskKind::Sticks => Vec::new(),
-        },
+        None => wiresort_dataset::DemoFile::open(dataset)?.meta().env_config.task.default_object_encoder(),
     };
     Ok(Some(widths).filter(|w| !w.is_empty()))
 }

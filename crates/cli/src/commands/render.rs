@@ -134,10 +134,7 @@ pub fn render(
         .map(|[gif, png]| Ok((owned.check(gif)?, owned.check(png)?)))
         .collect::<Result<Vec<_>>>()?;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let view_point = match config.task {
-        wiresort_env::TaskKind::Sticks => wiresort_sim::render::ViewPoint::TABLE_FRONT,
-        wiresort_env::TaskKind::Cables => wiresort_sim::render::ViewPoint::WIRES,
-    };
+    let view_point = config.task.viewpoint();
     let mut env = WireSortEnv::new(config)?;
     let mut renderer = wiresort_sim::render::Renderer::new(env.physics(), a.width, a.height, view_point)
         .context("`wiresort render` needs an EGL library (e.g. Debian's libegl1 + libgl1-mesa-dri for software rendering)")?;
