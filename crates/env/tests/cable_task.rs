@@ -22,7 +22,7 @@ fn the_wire_config_is_typed_and_names_bad_fields() {
     for (json, field) in [
         (r#"{"task": "cables", "cables": {"segments": 2}}"#, "cables.segments"),
         (r#"{"task": "cables", "cables": {"slot_reach": 1.2}}"#, "cables.slot_reach"),
-        (r#"{"task": "cables", "wires": 9}"#, "sticks"),
+        (r#"{"task": "cables", "wires": 9}"#, "wires"),
         (r#"{"cables": {}}"#, "cables"),
         (r#"{"task": "cables", "goal_regions": []}"#, "goal_regions"),
     ] {
