@@ -160,7 +160,7 @@ fn a_stick_starting_on_its_goal_terminates_with_the_bonus() {
 #[test]
 fn config_errors_surface_through_the_constructor() {
     let e = WireSortEnv::new(EnvConfig { objects: 0, ..EnvConfig::default() }).err().unwrap();
-    assert!(e.to_string().contains("`sticks`"), "{e}");
+    assert!(e.to_string().contains("`objects`"), "{e}");
     let e = WireSortEnv::new(EnvConfig { horizon: 0, ..EnvConfig::default() }).err().unwrap();
     assert!(e.to_string().contains("`horizon`"), "{e}");
 }
