@@ -1,4 +1,4 @@
-//! Pipeline configs: typed, with the embedded `quick`, `n1`, `n1_200`, `n2`, `cables1`, `cables2`.
+//! Pipeline configs: typed, with the embedded `quick`, `n1`, `n1_200`, `n2`, `cables1`, `cables2`, `cables3`.
 
 use serde::{Deserialize, Serialize};
 use wiresort_env::TaskKind;
@@ -9,13 +9,14 @@ use wiresort_rl::RlConfig;
 use crate::PipelineError;
 
 /// The embedded configs by name.
-pub const EMBEDDED: [(&str, &str); 6] = [
+pub const EMBEDDED: [(&str, &str); 7] = [
     ("quick", include_str!("../configs/quick.json")),
     ("n1", include_str!("../configs/n1.json")),
     ("n1_200", include_str!("../configs/n1_200.json")),
     ("n2", include_str!("../configs/n2.json")),
     ("cables1", include_str!("../configs/cables1.json")),
     ("cables2", include_str!("../configs/cables2.json")),
+    ("cables3", include_str!("../configs/cables3.json")),
 ];
 
 /// A whole pipeline.
