@@ -15,5 +15,7 @@ echo "[test] Slurm launcher on a one-node Slurm (tests/slurm/run.sh)"
 bash tests/slurm/run.sh
 echo "[test] Python package (pytest)"
 bash tests/python/run.sh
+echo "[test] results/README.md is the index of results/ (scripts/analysis/results_index.py --check)"
+python3 scripts/analysis/results_index.py --check
 echo "[test] h5py interop"
 bash tests/interop/h5py_check.sh
