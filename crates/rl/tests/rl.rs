@@ -127,6 +127,22 @@ fn residual_td3_is_reproducible_learns_and_resumes_exactly() {
         .collect();
     assert!(losses.len() >= 3 && losses.last().unwrap() < &losses[0], "critic loss {losses:?}");
     assert!(ra.iter().any(|r| matches!(r, Record::Eval(_))), "periodic evaluation recorded");
+    // Beside metrics.jsonl, one TensorBoard event file with a record per metrics line (and its
+    // header): every line's numbers as scalars (tests/python/test_tensorboard.py reads them).
+    let events: Vec<_> = std::fs::read_dir(&a)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().starts_with(wiresort_io::metrics::EVENTS_PREFIX))
+        .collect();
+    assert_eq!(events.len(), 1, "one event file per training process");
+    let bytes = std::fs::read(events[0].path()).unwrap();
+    let mut at = 0;
+    let mut n = 0;
+    while at < bytes.len() {
+        at += 16 + u64::from_le_bytes(bytes[at..at + 8].try_into().unwrap()) as usize;
+        n += 1;
+    }
+    assert_eq!((at, n), (bytes.len(), ra.len() + 1), "whole records: the header and one per line");
     // Kill after 400 steps (after at least one checkpoint), resume, compare with the whole run.
     let stop = go_until(&spec(&data, Some(&base), &c, tiny(Algo::ResidualTd3), false), 400);
     assert!(stop.stopped && c.join(STATE_JSON).exists());
