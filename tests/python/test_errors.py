@@ -109,3 +109,11 @@ def test_a_phase_source_names_a_real_detector_for_a_phase_policy(tmp_path, root)
         wiresort.Policy(run, phase_model=tmp_path)
     with pytest.raises(ValueError, match="takes no phase context"):
         wiresort.Policy(root / "results/n1_mlp_obs_dart", phase_model=detector)
+
+
+def test_an_existing_dataset_is_not_replaced_and_the_error_says_how(tmp_path):
+    out = tmp_path / "d.h5"
+    wiresort.collect(str(out), 1, objects=1, seed=3)
+    with pytest.raises(ValueError, match=r"d\.h5: already exists; .*overwrite=True"):
+        wiresort.collect(str(out), 1, objects=1, seed=3)
+    wiresort.collect(str(out), 1, objects=1, seed=3, overwrite=True)

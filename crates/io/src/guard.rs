@@ -27,7 +27,9 @@ pub fn check_new_file(path: &Path, force: bool) -> Result<(), OutputError> {
     if path.exists() && !force {
         return Err(OutputError::Exists {
             path: path.to_path_buf(),
-            reason: "already exists; pass --force to replace it, or choose another file".into(),
+            reason:
+                "already exists; choose another file, or replace it (`--force`; Python: `overwrite=True`)"
+                    .into(),
         });
     }
     Ok(())
