@@ -1,4 +1,4 @@
-//! Segment-count convergence of the wire task on the task's own motion (issue 17's check that a
+//! Segment-count convergence of the wire task on the task's own motion (the check that a
 //! scripted grasp-and-drag moves the free end by < 5 mm between K and 2K segments).
 //!
 //! The script is the expert's: on a wire of 2K segments it grasps 2 cm from the free end, carries

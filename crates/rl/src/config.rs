@@ -177,7 +177,7 @@ impl RlConfig {
     /// precision (bf16 where the CPU has it natively; the resolved value is stored in the run's
     /// `config.json`, so a resumed run keeps it), and 8 environments per loop iteration
     /// (one batched base call and actor forward for all of them: 1.37× the env steps per second of
-    /// one environment, the same success within sampling error; docs/results.md, issue 23).
+    /// one environment, the same success within sampling error; docs/results.md).
     pub fn cpu() -> Self {
         Self {
             envs: 8,
