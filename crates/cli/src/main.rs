@@ -45,7 +45,8 @@ enum Command {
     /// Train a policy from demonstrations.
     #[command(subcommand)]
     Train(TrainCommand),
-    /// Run a grid of trainings and summarise each point's final success.
+    /// Run a grid of trainings (or evaluations, or dataset shards) over seeds, here or on Slurm,
+    /// and summarise each point.
     #[command(subcommand)]
     Sweep(SweepCommand),
     /// The whole pipeline (collect → BC → residual RL → eval → report), resumable; `--config
@@ -111,9 +112,9 @@ enum TrainCommand {
 
 #[derive(Subcommand, Debug)]
 enum SweepCommand {
-    /// Run a `train …` or `eval …` command over seeds and a grid of its flags, one run dir per
-    /// point, here or as a Slurm job array; again to continue (done points are skipped,
-    /// interrupted ones resume).
+    /// Run a `train …`, `eval …` or `collect …` command over seeds and a grid of its flags, one
+    /// run dir (or dataset shard) per point, here or as a Slurm job array; again to continue
+    /// (done points are skipped, interrupted ones resume).
     Run(Box<commands::sweep::SweepRunArgs>),
     /// Residual TD3 over residual scales × offline fractions × seeds (`sweep run` of
     /// `train residual`).

@@ -106,7 +106,8 @@ pub struct SweepRunArgs {
     #[arg(long, default_value_t = 2)]
     pub threads: usize,
     /// The wiresort command of every point, after `--`, without --out and --seed (the sweep
-    /// sets them), e.g. `-- train bc --dataset demos.h5 --epochs 40`.
+    /// sets them), e.g. `-- train bc --dataset demos.h5 --epochs 40` or `-- collect --task
+    /// cables --wires 3 --episodes 250` (one shard per seed: `train bc --dataset DIR` takes them).
     #[arg(last = true, required = true, value_name = "COMMAND")]
     pub command: Vec<String>,
 }
