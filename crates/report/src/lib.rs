@@ -373,13 +373,13 @@ fn eval_section(
         bars.push(Bar { label: e.name.clone(), value: p, interval: (lo, hi), reference: study });
     }
     doc.md.push('\n');
-    plot::bars_png(
-        &doc.path("success.png")?,
-        "Success per policy (black: 95 % Wilson interval, red: the study)",
-        "success (%)",
-        &bars,
-        true,
-    )?;
+    // The legend names the red study tick only where there is one (the study had no wires).
+    let title = if bars.iter().any(|b| b.reference.is_some()) {
+        "Success per policy (black: 95 % Wilson interval, red: the study)"
+    } else {
+        "Success per policy (black: 95 % Wilson interval)"
+    };
+    plot::bars_png(&doc.path("success.png")?, title, "success (%)", &bars, true)?;
     doc.image("success.png", "success per policy");
     let groups: Vec<(String, Vec<f64>)> = evals.iter().map(|e| (e.name.clone(), e.lengths.clone())).collect();
     plot::histogram_png(&doc.path("episode_lengths.png")?, "Episode lengths", "steps", &groups, 25)?;

@@ -179,6 +179,8 @@ pub fn bars_png(path: &Path, title: &str, y: &str, bars: &[Bar], percent: bool) 
         chart
             .configure_mesh()
             .disable_x_mesh()
+            // Bold lines at the labelled values only: minor lines crowd a 0–105 % axis.
+            .max_light_lines(0)
             .x_labels(n)
             .x_label_formatter(&|v| {
                 let i = v.round();
