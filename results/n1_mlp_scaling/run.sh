@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 22, data scaling of N = 1 MLP-BC: 50 … 1,000 demos (σ 0.1, seed 0), the same number of
+# Data scaling of N = 1 MLP-BC: 50 … 1,000 demos (σ 0.1, seed 0), the same number of
 # demo-epochs (40,000) each, evaluated on seeds 1000 and 7; writes scaling/scaling.json.
 set -euo pipefail
 W=/work/main/target/release/wiresort
@@ -18,5 +18,5 @@ for k in 50 100 200 500 1000; do
   python3 -c "import json; a=json.load(open('$d/eval_1000.json')); b=json.load(open('$d/eval_7.json')); print('$d', a['success_rate'], b['success_rate'], a['failures_by_phase'])"
   points+=("{\"series\": \"MLP-BC obs, N = 1\", \"demos\": $k, \"evals\": [\"mlp_n1_$k/eval_1000.json\", \"mlp_n1_$k/eval_7.json\"]}")
 done
-(IFS=,; echo "{\"title\": \"Data scaling, N = 1 sticks, DART σ 0.1 demos (issue 22)\", \"points\": [${points[*]}]}") > scaling/scaling.json
+(IFS=,; echo "{\"title\": \"Data scaling, N = 1 sticks, DART σ 0.1 demos\", \"points\": [${points[*]}]}") > scaling/scaling.json
 $W report scaling --force
