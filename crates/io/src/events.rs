@@ -11,6 +11,9 @@ use std::path::{Path, PathBuf};
 
 use crate::{OutputError, io_err};
 
+/// How the names of TensorBoard event files start.
+pub const EVENTS_PREFIX: &str = "events.out.tfevents.";
+
 /// CRC-32C (Castagnoli, reflected polynomial `0x82F63B78`) of `data`.
 pub fn crc32c(data: &[u8]) -> u32 {
     const fn table() -> [u32; 256] {
@@ -108,8 +111,7 @@ impl EventWriter {
         let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
             .map(|h| h.trim().to_string())
             .unwrap_or_else(|_| "localhost".into());
-        let name =
-            format!("{}{}.{host}.{}.{n}", crate::metrics::EVENTS_PREFIX, now() as u64, std::process::id());
+        let name = format!("{}{}.{host}.{}.{n}", EVENTS_PREFIX, now() as u64, std::process::id());
         let path = dir.join(name);
         let file = std::fs::File::create_new(&path).map_err(io_err(&path))?;
         let mut w = Self { file, path };

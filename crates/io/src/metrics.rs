@@ -13,14 +13,12 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use serde_json::Value;
 
+pub use crate::events::EVENTS_PREFIX;
 use crate::events::EventWriter;
 use crate::{OutputError, io_err};
 
 /// The metrics file of a run directory.
 pub const METRICS_JSONL: &str = "metrics.jsonl";
-
-/// How the names of TensorBoard event files start.
-pub const EVENTS_PREFIX: &str = "events.out.tfevents.";
 
 static TENSORBOARD: AtomicBool = AtomicBool::new(true);
 
