@@ -80,6 +80,16 @@ pub enum Record {
     Eval(EvalRecord),
 }
 
+impl Record {
+    /// Env steps when the record was written (its TensorBoard step).
+    pub fn env_steps(&self) -> u64 {
+        match self {
+            Record::Train(t) => t.env_steps,
+            Record::Eval(e) => e.env_steps,
+        }
+    }
+}
+
 /// Training statistics over the window since the previous record.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct TrainRecord {
@@ -561,11 +571,10 @@ pub fn train(
         }
         let mut stop = false;
         for r in &records {
-            let step = match r {
-                Record::Train(t) => t.env_steps,
-                Record::Eval(e) => e.env_steps,
-            };
-            metrics.append(&serde_json::to_value(r).map_err(|e| RlError::Config(e.to_string()))?, step)?;
+            metrics.append(
+                &serde_json::to_value(r).map_err(|e| RlError::Config(e.to_string()))?,
+                r.env_steps(),
+            )?;
             stop |= on_record(r).is_break();
         }
         if stop {

@@ -307,9 +307,10 @@ fn print_shards(spec: &SweepSpec, dir: &Path) -> Result<()> {
             println!("{:<24} not collected yet", p.name);
             continue;
         }
-        let s = wiresort_dataset::summarize(&wiresort_dataset::DemoFile::open(&path)?)?;
-        println!("{:<24} {:>6} demos {:>9} transitions  {}", p.name, s.demos, s.transitions, path.display());
-        (demos, transitions, done) = (demos + s.demos, transitions + s.transitions as u64, done + 1);
+        // The file's own counts: nothing of its demos is read.
+        let f = wiresort_dataset::DemoFile::open(&path)?;
+        println!("{:<24} {:>6} demos {:>9} transitions  {}", p.name, f.len(), f.total(), path.display());
+        (demos, transitions, done) = (demos + f.len(), transitions + f.total(), done + 1);
     }
     println!(
         "{done} of {} shards: {demos} demos, {transitions} transitions; train on them together with `wiresort train bc --dataset {}`",
