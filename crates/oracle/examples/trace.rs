@@ -36,7 +36,7 @@ fn main() {
         println!(
             "on top: {:?}, episode order: {:?}",
             wiresort_env::cable_task::on_top_pairs(&wires),
-            wiresort_oracle::episode::episode_order(&order, &env)
+            wiresort_oracle::physical_order::episode_order(&order, &env)
         );
     }
     let mut expert = Expert::for_env(order, env.config());

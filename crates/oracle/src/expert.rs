@@ -56,9 +56,9 @@ impl Expert {
     }
 
     /// The expert for the episode `env` was just reset to, handling the objects in `planned`
-    /// order where the layout allows it ([`crate::episode::episode_order`]).
+    /// order where the layout allows it ([`crate::physical_order::episode_order`]).
     pub fn for_episode(planned: &[usize], env: &wiresort_env::WireSortEnv) -> Self {
-        Self::for_env(crate::episode::episode_order(planned, env), env.config())
+        Self::for_env(crate::physical_order::episode_order(planned, env), env.config())
     }
 
     /// Whether every stick has been handled.

@@ -18,6 +18,7 @@ pub mod fsm;
 pub mod grasp_point;
 pub mod order;
 pub mod phase;
+pub mod physical_order;
 pub mod tracker;
 pub mod view;
 

@@ -21,7 +21,7 @@ impl OrderMode {
     /// The object order a phase tracker can assume for episodes of this mode in task `env`:
     /// `0, 1, …` for fixed-order sticks; `None` (infer it from the hand's motion) otherwise, and
     /// for fixed-order wires too, whose expert moves a wire lying on another first
-    /// ([`crate::episode::episode_order`]), so that their order depends on the layout.
+    /// ([`crate::physical_order::episode_order`]), so that their order depends on the layout.
     pub fn tracker_order(self, env: &wiresort_env::EnvConfig) -> Option<Vec<usize>> {
         let known = self == OrderMode::Fixed && env.task == wiresort_env::TaskKind::Sticks;
         known.then(|| (0..env.objects).collect())

@@ -141,7 +141,7 @@ fn with_three_sticks_the_grasp_slides_clear_of_a_neighbour() {
 fn over_a_solid_comb_the_lower_of_two_crossing_wires_is_moved_first() {
     use wiresort_env::Comb;
     use wiresort_env::cable_task::{lower_first_pairs, on_top_pairs};
-    use wiresort_oracle::episode::episode_order;
+    use wiresort_oracle::physical_order::episode_order;
     let keeps = |order: &[usize], before: &[(usize, usize)]| {
         let at = |o: usize| order.iter().position(|&x| x == o).unwrap();
         before.iter().all(|&(a, b)| at(a) < at(b))
@@ -174,7 +174,7 @@ fn over_a_solid_comb_the_lower_of_two_crossing_wires_is_moved_first() {
 #[test]
 fn over_a_solid_comb_a_wire_whose_carry_crosses_a_slot_is_seated_before_it() {
     use wiresort_env::cable_task::{lower_first_pairs, sweep_pairs};
-    use wiresort_oracle::episode::episode_order;
+    use wiresort_oracle::physical_order::episode_order;
     let keeps = |order: &[usize], before: &[(usize, usize)]| {
         let at = |o: usize| order.iter().position(|&x| x == o).unwrap();
         before.iter().all(|&(a, b)| at(a) < at(b))

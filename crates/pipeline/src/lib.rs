@@ -375,13 +375,13 @@ pub fn run(
             // An ensemble: the members with the seeds seed, seed + 1, … in members/mK, then the
             // ensemble checkpoint over them.
             let dirs: Vec<PathBuf> = (0..b.members)
-                .map(|k| sdir.join(wiresort_policy::ensemble::MEMBERS).join(format!("m{k}")))
+                .map(|k| sdir.join(wiresort_policy::ensemble_checkpoint::MEMBERS).join(format!("m{k}")))
                 .collect();
             for (k, d) in dirs.iter().enumerate() {
                 std::fs::create_dir_all(d).map_err(io(d))?;
                 train_one(d, seed + k as u64)?;
             }
-            wiresort_policy::ensemble::save(sdir, &dirs, true)
+            wiresort_policy::ensemble_checkpoint::save(sdir, &dirs, true)
                 .map_err(|e| e.to_string())
                 .map_err(stage_err(&name))?;
             dirs.iter().try_for_each(|d| attach(d))

@@ -7,15 +7,10 @@
 //! The actions equal those of K separate policies up to float rounding (batched matmuls may round
 //! differently from single-row ones); for the same inputs they are deterministic.
 
-use std::path::Path;
-
-use tch::Device;
-
-use crate::checkpoint::{ModelConfig, load_meta};
 use crate::error::PolicyError;
 use crate::gripper::GripperLevels;
 use crate::normalizer::Normalizer;
-use crate::policy::{InputPipeline, Policy, load_policy};
+use crate::policy::Policy;
 
 /// K episodes of one policy.
 pub trait PolicyBatch: Send + std::fmt::Debug {
@@ -70,26 +65,4 @@ pub(crate) fn check_len(got: usize, k: usize) -> Result<(), PolicyError> {
     } else {
         Err(PolicyError::Invalid(format!("a batched step needs one entry per episode: {got} for {k}")))
     }
-}
-
-/// Loads `k ≥ 1` episodes of the checkpoint in `dir` (checked against `layout`): one network for
-/// all of them where the policy batches (DPFM-BC), K separate policies otherwise (MLP-BC,
-/// ensembles).
-pub fn load_policy_batch(
-    dir: &Path,
-    device: Device,
-    layout: &wiresort_env::ObsLayout,
-    k: usize,
-) -> Result<Box<dyn PolicyBatch>, PolicyError> {
-    if k == 0 {
-        return Err(PolicyError::Invalid("a policy batch needs at least one episode".into()));
-    }
-    let meta = load_meta(dir)?;
-    InputPipeline::new(meta.clone(), dir).check_layout(layout)?;
-    Ok(match meta.model {
-        ModelConfig::Dpfm(_) if meta.members.is_empty() => {
-            Box::new(crate::dpfm_policy::DpfmPolicy::load_batch(dir, device, k)?)
-        }
-        _ => Box::new(Separate((0..k).map(|_| load_policy(dir, device, layout)).collect::<Result<_, _>>()?)),
-    })
 }

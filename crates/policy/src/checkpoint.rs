@@ -4,22 +4,42 @@
 
 use std::path::{Path, PathBuf};
 
+use tch::nn;
+
 use ndarray::ArrayView2;
 use serde::{Deserialize, Serialize};
 use wiresort_dataset::DemoFile;
 use wiresort_env::ObsLayout;
 use wiresort_oracle::OrderMode;
 
+use crate::chunks::ChunkConfig;
 use crate::condition::Condition;
 use crate::error::PolicyError;
 use crate::gripper::GripperLevels;
 use crate::mlp::MlpConfig;
 use crate::normalizer::Normalizer;
+use crate::unet::UnetConfig;
 
 /// Weights file name.
 pub const WEIGHTS: &str = "model.safetensors";
 /// Metadata file name.
 pub const META: &str = "checkpoint.json";
+/// Metadata file name of a phase detector ([`crate::phase_detector`]).
+pub const DETECTOR_META: &str = "detector.json";
+/// Sub-directory of a policy checkpoint holding a detector attached to it
+/// ([`crate::phase_detector::attach`]): the policy then takes its phase context from that
+/// detector when loaded.
+pub const ATTACHED: &str = "phase_detector";
+
+/// The network part of a DPFM checkpoint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DpfmModel {
+    /// U-Net shape.
+    pub unet: UnetConfig,
+    /// Chunking and sampling.
+    pub chunk: ChunkConfig,
+}
 
 /// Policy family of a checkpoint and its network shape.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -28,7 +48,7 @@ pub enum ModelConfig {
     /// Single-step MLP behaviour cloning.
     MlpBc(MlpConfig),
     /// Flow-matching action chunks with the 1-D U-Net.
-    Dpfm(crate::dpfm::DpfmModel),
+    Dpfm(DpfmModel),
 }
 
 /// Everything but the weights.
@@ -178,16 +198,16 @@ pub fn copy_checkpoint(src: &Path, dst: &Path) -> Result<(), PolicyError> {
         let s = src.join(f);
         wiresort_io::atomic_write(&dst.join(f), &std::fs::read(&s).map_err(io(&s))?)?;
     }
-    let detector = src.join(crate::phase_detector::ATTACHED);
+    let detector = src.join(ATTACHED);
     if detector.is_dir() {
-        crate::phase_detector::attach(dst, &detector)?;
+        copy_files(&detector, &dst.join(ATTACHED), &[WEIGHTS, DETECTOR_META])?;
     }
     Ok(())
 }
 
 /// Reads `dir/checkpoint.json`.
 pub fn load_meta(dir: &Path) -> Result<CheckpointMeta, PolicyError> {
-    if !dir.join(META).exists() && dir.join(crate::phase_detector::DETECTOR_META).exists() {
+    if !dir.join(META).exists() && dir.join(DETECTOR_META).exists() {
         return Err(PolicyError::Checkpoint {
             path: dir.to_path_buf(),
             message: "is a phase detector (`wiresort train phase`), not a policy; pass it as --phase-model"
@@ -205,6 +225,29 @@ pub fn load_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, Polic
     })?;
     serde_json::from_str(&text)
         .map_err(|e| PolicyError::Checkpoint { path: path.to_path_buf(), message: format!("invalid: {e}") })
+}
+
+/// Copies the files `names` of `src` into `dst` (created if needed), atomically per file.
+pub(crate) fn copy_files(src: &Path, dst: &Path, names: &[&str]) -> Result<(), PolicyError> {
+    std::fs::create_dir_all(dst).map_err(io(dst))?;
+    for f in names {
+        let (s, d) = (src.join(f), dst.join(f));
+        wiresort_io::atomic_write(&d, &std::fs::read(&s).map_err(io(&s))?)?;
+    }
+    Ok(())
+}
+
+/// Loads the weights file of `dir` into `vs`.
+pub(crate) fn load_weights(vs: &mut nn::VarStore, dir: &Path) -> Result<(), PolicyError> {
+    let w = weights_path(dir);
+    if !w.is_file() {
+        return Err(PolicyError::Checkpoint {
+            path: w,
+            message: "is missing: this run directory keeps its config and evaluations but not its weights"
+                .into(),
+        });
+    }
+    vs.load(&w).map_err(|e| PolicyError::Checkpoint { path: w.clone(), message: e.to_string() })
 }
 
 /// Path of the weights file of `dir`.

@@ -12,6 +12,7 @@ use tch::{Device, Kind, Tensor, nn};
 use wiresort_dataset::DemoFile;
 use wiresort_env::Rng;
 
+pub use crate::checkpoint::DpfmModel;
 use crate::checkpoint::{self, CheckpointMeta, ModelConfig};
 use crate::chunks::{ChunkConfig, chunk_split, chunk_tensor, mask_tensor};
 use crate::condition::{Condition, ContextDropout, ContextTraining};
@@ -23,16 +24,6 @@ use crate::fit::{EpochMetrics, Objective, TrainConfig, TrainReport, fit};
 use crate::flow::{Velocity, flow_loss};
 use crate::normalizer::{NormKind, Normalizer};
 use crate::unet::{Unet1d, UnetConfig};
-
-/// The network part of a DPFM checkpoint.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct DpfmModel {
-    /// U-Net shape.
-    pub unet: UnetConfig,
-    /// Chunking and sampling.
-    pub chunk: ChunkConfig,
-}
 
 /// DPFM-BC hyper-parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

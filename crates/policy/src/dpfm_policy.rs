@@ -15,13 +15,13 @@ use tch::{Device, Kind, Tensor, nn};
 use wiresort_env::Rng;
 
 use crate::batch::PolicyBatch;
-use crate::checkpoint::{META, ModelConfig, load_meta};
+use crate::checkpoint::{META, ModelConfig, load_meta, load_weights};
 use crate::chunks::ChunkConfig;
 use crate::conv::ConvPath;
 use crate::dpfm::UnetVelocity;
 use crate::error::PolicyError;
 use crate::flow::euler_sample;
-use crate::policy::{InputPipeline, Policy, load_weights};
+use crate::policy::{InputPipeline, Policy};
 use crate::unet::Unet1d;
 
 /// Where the initial noise a₀ (H, 7) of each re-plan comes from.

@@ -14,13 +14,11 @@ use tch::{Device, nn};
 use wiresort_env::ObsLayout;
 use wiresort_oracle::{Phase, PhaseTracker};
 
-use crate::checkpoint::load_json;
+pub use crate::checkpoint::{ATTACHED, DETECTOR_META};
+use crate::checkpoint::{WEIGHTS, copy_files, load_json, load_weights};
 use crate::error::PolicyError;
 use crate::normalizer::Normalizer;
 use crate::phase_net::{PhaseNet, PhaseNetConfig, PhaseStream};
-
-/// Metadata file of a detector run directory.
-pub const DETECTOR_META: &str = "detector.json";
 
 /// Everything but the detector's weights.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -66,7 +64,7 @@ impl PhaseDetector {
         let net = crate::fit::init_locked(|| {
             PhaseNet::new(&vs.root(), meta.obs_layout.dim(), meta.obs_layout.sticks(), &meta.model)
         });
-        crate::policy::load_weights(&mut vs, dir)?;
+        load_weights(&mut vs, dir)?;
         let stream = net.stream();
         Ok(Self { _vs: vs, net, stream, meta, dir: dir.to_path_buf() })
     }
@@ -305,24 +303,11 @@ impl PhaseAccuracy {
     }
 }
 
-/// Sub-directory of a policy checkpoint holding a detector attached to it ([`attach`]): the
-/// policy then takes its phase context from that detector when loaded.
-pub const ATTACHED: &str = "phase_detector";
-
 /// Copies the detector in `detector` into `policy_dir/phase_detector` (atomically per file), so
 /// the `obs+phase` policy in `policy_dir` loads with it as its phase source.
 pub fn attach(policy_dir: &Path, detector: &Path) -> Result<(), PolicyError> {
     load_json::<DetectorMeta>(&detector.join(DETECTOR_META))?;
-    let dst = policy_dir.join(ATTACHED);
-    std::fs::create_dir_all(&dst)
-        .map_err(|e| PolicyError::Io { path: dst.clone(), message: e.to_string() })?;
-    for f in [crate::checkpoint::WEIGHTS, DETECTOR_META] {
-        let (s, d) = (detector.join(f), dst.join(f));
-        let bytes =
-            std::fs::read(&s).map_err(|e| PolicyError::Io { path: s.clone(), message: e.to_string() })?;
-        wiresort_io::atomic_write(&d, &bytes)?;
-    }
-    Ok(())
+    copy_files(detector, &policy_dir.join(ATTACHED), &[WEIGHTS, DETECTOR_META])
 }
 
 #[cfg(test)]

@@ -50,7 +50,7 @@ fn an_ensemble_executes_the_mean_of_its_members() {
     // Saved as one checkpoint it loads like any policy and acts the same, also once the member
     // runs are gone (their files were copied).
     let saved = d.join("saved");
-    wiresort_policy::ensemble::save(&saved, &runs, false).unwrap();
+    wiresort_policy::ensemble_checkpoint::save(&saved, &runs, false).unwrap();
     runs.iter().for_each(|r| std::fs::remove_dir_all(r).unwrap());
     let mut loaded = load_policy(&saved, Device::Cpu, &layout).unwrap();
     ens.reset(3);
@@ -59,7 +59,7 @@ fn an_ensemble_executes_the_mean_of_its_members() {
     // A residual base acts through a batch of episodes: K copies of the ensemble.
     let batch = wiresort_policy::load_policy_batch(&saved, Device::Cpu, &layout, 2).unwrap();
     assert_eq!(batch.action_norm(), ens.action_norm());
-    let e = wiresort_policy::ensemble::save(&saved, &runs, false).unwrap_err().to_string();
+    let e = wiresort_policy::ensemble_checkpoint::save(&saved, &runs, false).unwrap_err().to_string();
     assert!(e.contains("--force"), "{e}");
     let e = wiresort_policy::MlpPolicy::load(&saved, Device::Cpu).unwrap_err().to_string();
     assert!(e.contains("is an ensemble of 3"), "{e}");
@@ -68,7 +68,7 @@ fn an_ensemble_executes_the_mean_of_its_members() {
     for (k, x) in two.iter().enumerate() {
         wiresort_policy::checkpoint::copy_checkpoint(&saved.join(format!("members/m{k}")), x).unwrap();
     }
-    wiresort_policy::ensemble::save(&saved, &two, true).unwrap();
+    wiresort_policy::ensemble_checkpoint::save(&saved, &two, true).unwrap();
     assert_eq!(wiresort_policy::checkpoint::load_meta(&saved).unwrap().members.len(), 2);
     assert!(!saved.join("members/m2").exists());
     load_policy(&saved, Device::Cpu, &layout).unwrap();

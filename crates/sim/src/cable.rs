@@ -81,6 +81,11 @@ pub fn load_cable_plugin() -> Result<(), SimError> {
 }
 
 /// A wire's physical properties.
+/// Name prefix of wire `i`'s composite.
+pub fn wire_prefix(i: usize) -> String {
+    format!("wire{i}_")
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct WireMaterial {

@@ -14,15 +14,10 @@ use std::fmt::Write;
 
 use mujoco_rs::prelude::MjModel;
 
-use crate::cable::{CABLE_PLUGIN, CableSpec, Placement, load_cable_plugin};
+use crate::cable::{CABLE_PLUGIN, CableSpec, Placement, load_cable_plugin, wire_prefix};
 use crate::error::SimError;
 use crate::mjcf::{self, Fingertips, MAX_STICKS, STICK_COLOURS, TABLE_TOP_Z};
 use crate::physics::SharedModel;
-
-/// Name prefix of wire `i`'s composite.
-pub fn wire_prefix(i: usize) -> String {
-    format!("wire{i}_")
-}
 
 /// How the comb's teeth are simulated.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]

@@ -12,7 +12,7 @@ use mujoco_rs::prelude::{MjData, MjModel, MjtObjBase};
 use nalgebra::Vector3;
 
 use crate::cable::CableIds;
-use crate::cable_scene::wire_prefix;
+use crate::cable::wire_prefix;
 use crate::error::{Divergence, SimError};
 use crate::gripper::{FINGER_INIT_QPOS, GripperCommand};
 use crate::mjcf::{self, MAX_STICKS, SceneSpec};

@@ -11,6 +11,7 @@ pub mod pipeline;
 pub mod render;
 pub mod report;
 pub mod rl;
+pub mod run_dir;
 pub mod sweep;
 
 /// `base` with the fields of the JSON object in the file `path` replaced (unknown or invalid

@@ -14,7 +14,7 @@ use wiresort_policy::{
     train_phase,
 };
 
-use super::learn::{DeviceArg, RunDir};
+use super::run_dir::{DeviceArg, RunDir};
 
 /// Detector architecture on the command line.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]

@@ -6,7 +6,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use wiresort_pipeline::{Observer, Outcome, PipelineConfig};
 
-use super::learn::DeviceArg;
+use super::run_dir::DeviceArg;
 use crate::progress::Progress;
 
 /// Arguments of `pipeline`.

@@ -8,7 +8,7 @@ use clap::Args;
 use wiresort_env::RewardMode;
 use wiresort_rl::{Algo, Precision, Record, RlConfig, RunSpec, train};
 
-use super::learn::{DeviceArg, prepare_run_dir};
+use super::run_dir::{DeviceArg, prepare_run_dir};
 
 /// Starting point of the hyper-parameters.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
