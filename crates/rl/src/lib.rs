@@ -5,7 +5,8 @@
 //! LayerNorm + ReLU and a hand-written backward),
 //! [`nstep`] (n-step transitions with terminal vs truncation), [`replay`] (buffers, mixed
 //! batches), [`offline`] (demos as transitions), [`agent`] (the updates), [`policy`] (the learned
-//! policy behind the common `Policy` trait), [`train`] (the loop, metrics, resumable state).
+//! policy behind the common `Policy` trait), [`records`] (metrics records), [`run_state`] (the
+//! resumable state), [`train`] (the loop: collect, learn, log and evaluate, checkpoint).
 
 pub mod agent;
 pub mod bench;
@@ -17,9 +18,12 @@ pub mod nets;
 pub mod nstep;
 pub mod offline;
 pub mod policy;
+pub mod records;
 pub mod replay;
+pub mod run_state;
 pub mod trace;
 pub mod train;
+mod workers;
 
 pub use config::{Algo, Precision, RlConfig};
 pub use error::RlError;
