@@ -6,7 +6,7 @@
 //! [`nstep`] (n-step transitions with terminal vs truncation), [`replay`] (buffers, mixed
 //! batches), [`offline`] (demos as transitions), [`agent`] (the updates), [`policy`] (the learned
 //! policy behind the common `Policy` trait), [`records`] (metrics records), [`run_state`] (the
-//! resumable state), [`train`] (the loop: collect, learn, log and evaluate, checkpoint).
+//! resumable state), [`train`](mod@train) (the loop: collect, learn, log and evaluate, checkpoint).
 
 pub mod agent;
 pub mod bench;
