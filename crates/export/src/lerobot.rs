@@ -274,7 +274,7 @@ pub fn export_lerobot(
     if out.exists() && !opts.overwrite {
         return Err(OutputError::Exists {
             path: out.to_path_buf(),
-            reason: "exists; give --force (Python: overwrite=True) to replace it".into(),
+            reason: format!("exists; give {} to replace it", wiresort_io::options::FORCE),
         }
         .into());
     }

@@ -8,6 +8,7 @@
 //!   --out`): a file may be replaced only when the directory's manifest `.wiresort-outputs.json`
 //!   says wiresort wrote it there ([`OwnedFiles`]), unless `--force`.
 
+use crate::options::{FORCE, RESUME};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
@@ -27,9 +28,7 @@ pub fn check_new_file(path: &Path, force: bool) -> Result<(), OutputError> {
     if path.exists() && !force {
         return Err(OutputError::Exists {
             path: path.to_path_buf(),
-            reason:
-                "already exists; choose another file, or replace it (`--force`; Python: `overwrite=True`)"
-                    .into(),
+            reason: format!("already exists; choose another file, or replace it with {FORCE}"),
         });
     }
     Ok(())
@@ -58,13 +57,19 @@ pub fn check_run_dir(dir: &Path, resume: bool, force: bool, state: &str) -> Resu
         return Ok(());
     }
     let reason = if dir.join(state).is_file() {
-        "already holds a run; pass --resume to continue it, --force to start over in it, or choose another directory"
+        format!(
+            "already holds a run; pass {RESUME} to continue it, {FORCE} to start over in it, or choose another directory"
+        )
     } else if dir.join("config.json").is_file() {
-        "already holds a finished run (or other files); choose another directory, or pass --force to overwrite it"
+        format!(
+            "already holds a finished run (or other files); choose another directory, or pass {FORCE} to overwrite it"
+        )
     } else {
-        "exists, is not empty and is not a wiresort run; choose another directory, or pass --force to write into it (files of the same names are replaced)"
+        format!(
+            "exists, is not empty and is not a wiresort run; choose another directory, or pass {FORCE} to write into it (files of the same names are replaced)"
+        )
     };
-    Err(OutputError::Exists { path: dir.to_path_buf(), reason: reason.into() })
+    Err(OutputError::Exists { path: dir.to_path_buf(), reason })
 }
 
 /// The files (and sub-directories) wiresort created in one directory, read from and kept in its
@@ -141,7 +146,7 @@ impl OwnedFiles {
             };
             return Err(OutputError::Exists {
                 path,
-                reason: format!("{why}; move it away or pass --force to replace it"),
+                reason: format!("{why}; move it away or pass {FORCE} to replace it"),
             });
         }
         Ok(path)

@@ -7,6 +7,7 @@
 //! - [`guard`]: what a command may write: a new file (`collect --out`), a run directory
 //!   (`train --out`), or files in a directory that a manifest says wiresort created there
 //!   (`report`, `render`, `sweep`). Anything else is refused unless the user says `--force`.
+//! - [`options`]: the options an error asks for, in every front end's spelling.
 //! - [`metrics`]: a run's `metrics.jsonl` and its TensorBoard event files ([`events`]), written
 //!   record by record.
 
@@ -14,6 +15,7 @@ pub mod atomic;
 pub mod events;
 pub mod guard;
 pub mod metrics;
+pub mod options;
 
 use std::path::PathBuf;
 

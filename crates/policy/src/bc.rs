@@ -281,9 +281,10 @@ pub fn train_bc_on(
         )));
     }
     if cfg.mlp.object_set && (cfg.mlp.object_encoder.is_none() || cfg.condition != Condition::Obs) {
-        return Err(PolicyError::Invalid(
-            "an object-set MLP needs an object encoder (--object-encoder) and `obs` conditioning".into(),
-        ));
+        return Err(PolicyError::Invalid(format!(
+            "an object-set MLP needs an object encoder ({}) and `obs` conditioning",
+            wiresort_io::options::OBJECT_ENCODER
+        )));
     }
     let files = datasets.iter().map(|d| DemoFile::open(d)).collect::<Result<Vec<_>, _>>()?;
     check_datasets(&files, cfg)?;

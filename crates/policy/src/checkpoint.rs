@@ -210,8 +210,10 @@ pub fn load_meta(dir: &Path) -> Result<CheckpointMeta, PolicyError> {
     if !dir.join(META).exists() && dir.join(DETECTOR_META).exists() {
         return Err(PolicyError::Checkpoint {
             path: dir.to_path_buf(),
-            message: "is a phase detector (`wiresort train phase`), not a policy; pass it as --phase-model"
-                .into(),
+            message: format!(
+                "is a phase detector (`wiresort train phase`), not a policy; pass it as {}",
+                wiresort_io::options::PHASE_MODEL
+            ),
         });
     }
     load_json(&dir.join(META))

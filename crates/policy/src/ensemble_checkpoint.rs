@@ -24,7 +24,7 @@ pub fn save(dir: &Path, members: &[PathBuf], force: bool) -> Result<(), PolicyEr
     if meta_path.exists() && !force {
         return Err(PolicyError::Checkpoint {
             path: meta_path,
-            message: "exists (pass --force to replace it)".into(),
+            message: format!("exists (pass {} to replace it)", wiresort_io::options::FORCE),
         });
     }
     let metas = members.iter().map(|m| load_meta(m)).collect::<Result<Vec<_>, _>>()?;

@@ -361,8 +361,9 @@ pub fn fit(
     let state_path = run_dir.join(TRAIN_STATE);
     if !resume && state_path.exists() {
         return Err(PolicyError::Invalid(format!(
-            "{} already holds a run ({TRAIN_STATE}); pass --resume to continue it or choose another output directory",
-            run_dir.display()
+            "{} already holds a run ({TRAIN_STATE}); pass {} to continue it or choose another output directory",
+            run_dir.display(),
+            wiresort_io::options::RESUME
         )));
     }
     if resume && !state_path.exists() {

@@ -306,9 +306,10 @@ impl Policy for RlPolicy {
         match self.base.as_mut() {
             Some(b) => b.set_phase_source(source),
             None if source.detector().is_none() => Ok(()),
-            None => Err(PolicyError::Invalid(
-                "a policy without a base policy takes no phase context (--phase-model)".into(),
-            )),
+            None => Err(PolicyError::Invalid(format!(
+                "a policy without a base policy takes no phase context ({})",
+                wiresort_io::options::PHASE_MODEL
+            ))),
         }
     }
 }

@@ -149,10 +149,12 @@ mod tests {
                 assert!(t.equal(&y[k]), "{k} differs after loading");
             }
         }
-        let e = load_state(&dir, &mut agent2, &mut online2, &RlConfig { envs: 3, ..cfg.clone() }).unwrap_err();
+        let e =
+            load_state(&dir, &mut agent2, &mut online2, &RlConfig { envs: 3, ..cfg.clone() }).unwrap_err();
         assert!(e.to_string().contains(STATE_JSON) && e.to_string().contains("3"), "{e}");
         let json = dir.join(STATE_JSON);
-        let text = std::fs::read_to_string(&json).unwrap().replace("\"env_steps\": 123", "\"env_steps\": 124");
+        let text =
+            std::fs::read_to_string(&json).unwrap().replace("\"env_steps\": 123", "\"env_steps\": 124");
         std::fs::write(&json, text).unwrap();
         let e = load_state(&dir, &mut agent2, &mut online2, &cfg).unwrap_err().to_string();
         assert!(e.contains(STATE) && e.contains("inconsistent"), "{e}");

@@ -141,8 +141,10 @@ impl Trainer {
         std::fs::create_dir_all(out).map_err(io(out))?;
         if !spec.resume && out.join(STATE_JSON).exists() {
             return Err(RlError::Config(format!(
-                "{} already holds a run; pass --resume or use another --out",
-                out.display()
+                "{} already holds a run; pass {} or use another {}",
+                out.display(),
+                wiresort_io::options::RESUME,
+                wiresort_io::options::OUT
             )));
         }
         // Base policy and action space.
@@ -157,7 +159,10 @@ impl Trainer {
                 dst
             }),
             (Algo::ResidualTd3, None) => {
-                return Err(RlError::Config("residual TD3 needs a base policy (--base RUN_DIR)".into()));
+                return Err(RlError::Config(format!(
+                    "residual TD3 needs a base policy ({} RUN_DIR)",
+                    wiresort_io::options::BASE
+                )));
             }
             (Algo::Sac, Some(_)) => {
                 return Err(RlError::Config("SAC learns the whole action: give no base policy".into()));
