@@ -282,7 +282,7 @@ fn run(cli: Cli) -> Result<()> {
 /// every training step: at the study's RL sizes (4 MB activations) a `wiresort bench rl` run took
 /// 480k–670k page faults, with this 55k–58k, and the study's updates per env step went from 230
 /// to 208 ms in f32 and from 162 to 128 ms in bf16 (together with a cheaper advantage diagnostic;
-/// docs/results.md). Allocations up to 32 MB (glibc's cap) now come from the heap, which is
+/// docs/studies/rl_update_throughput.md). Allocations up to 32 MB (glibc's cap) now come from the heap, which is
 /// trimmed only above 1 GiB free.
 #[cfg(all(target_os = "linux", target_env = "gnu"))]
 fn tune_allocator() {

@@ -65,7 +65,7 @@ impl TaskKind {
 
     /// Widths of the shared per-object encoder a behaviour-cloning MLP of this task gets by
     /// default (empty: none): wires are keypoint chains, where the encoder pays (N = 2 fixed
-    /// order: 93 % with it, docs/results.md); sticks keep the study's flat MLP.
+    /// order: 93 % with it, docs/studies/learning_on_wires.md); sticks keep the study's flat MLP.
     pub fn default_object_encoder(self) -> Vec<usize> {
         match self {
             TaskKind::Sticks => Vec::new(),
@@ -111,7 +111,7 @@ pub struct CableTaskConfig {
     /// wire `i`'s clamp exit to its slot. 0 makes the slots parallel, 1 (the default) radial:
     /// each slot points straight away from the bundle, and a wire laid in holds little end
     /// moment that springs it out when released (expert at N = 3, 30 episodes: parallel 50 %,
-    /// 0.75: 70 %, 1: 87 %, 1.5: 70 %; docs/results.md).
+    /// 0.75: 70 %, 1: 87 %, 1.5: 70 %; docs/studies/wire_expert.md).
     pub slot_fan: f64,
     /// Whether the comb's teeth collide (`solid`) or are only drawn (`drawn`, the default,
     /// left out of the JSON so the configs and datasets made before the option are unchanged):

@@ -156,7 +156,7 @@ pub fn on_top_pairs(wires: &[WireState]) -> Vec<(usize, usize)> {
 /// point to its slot, passes over the upper one's body: then the upper one first. Carried
 /// through the air over the upper wire, the lower one would come to lie on it there while still
 /// under it at the crossing: the two wrap round each other, and from then on lifting either drags
-/// the other out of its slot (N = 4 expert, seed 0: 93 → 98 %; docs/results.md).
+/// the other out of its slot (N = 4 expert, seed 0: 93 → 98 %; docs/studies/wire_expert.md).
 pub fn lower_first_pairs(wires: &[WireState]) -> Vec<(usize, usize)> {
     on_top_pairs(wires)
         .into_iter()

@@ -171,7 +171,7 @@ impl EnvConfig {
     /// [`EnvConfig::goal_clearance`] of the stick task for `sticks` sticks: none for one or two
     /// (the study's layout); 2 cm for three and four, where a 20 cm stick starting across another
     /// stick's goal band was the expert's main failure (N = 3: 80 % → 94 %, N = 4: 56 % → 81 %,
-    /// docs/results.md); none from five on, where the default regions leave no start clear of
+    /// docs/studies/stick_expert.md); none from five on, where the default regions leave no start clear of
     /// every goal.
     pub fn stick_goal_clearance(sticks: usize) -> f64 {
         if (3..=4).contains(&sticks) { 0.02 } else { 0.0 }
@@ -181,7 +181,7 @@ impl EnvConfig {
     /// two sticks; from three on, 1.5× the expert's 99th-percentile successful episode length
     /// measured without a horizon in the way, in the N = 3–4 layout (`goal_clearance`): N = 3:
     /// 549 → 825, N = 4: 699 → 1050, and 225 more steps per further stick, as for wires
-    /// (`docs/results.md`).
+    /// (`docs/studies/stick_expert.md`).
     pub fn stick_horizon(sticks: usize) -> usize {
         match sticks {
             0..=2 => 500,
@@ -198,7 +198,7 @@ impl EnvConfig {
     }
 
     /// Horizon of the wire task for `wires` wires (control steps): 1.5× the expert's 99th
-    /// percentile episode length, measured in `docs/results.md`.
+    /// percentile episode length, measured in `docs/studies/wire_expert.md`.
     pub fn cable_horizon(wires: usize) -> usize {
         100 + 150 * wires
     }
@@ -206,7 +206,7 @@ impl EnvConfig {
     /// The comb of the wire task for `wires` wires: drawn teeth for one or two (the datasets and
     /// results made before solid teeth keep their bytes), solid from three on, where placing a
     /// wire swept the ones already seated out of their slots (expert at N = 3: 74 → 90 %,
-    /// docs/results.md).
+    /// docs/studies/wire_expert.md).
     pub fn cable_comb(wires: usize) -> Comb {
         if wires >= 3 { Comb::Solid } else { Comb::Drawn }
     }

@@ -107,7 +107,7 @@ impl OracleConfig {
                     // Over the solid comb (N ≥ 3) faster: twice the gain (the OSC reaches about a
                     // quarter of a commanded step, so the P-controller's tail dominated descents
                     // and placing) and 1.5× the carry speed, which leaves the time that re-seating
-                    // an end knocked out of its slot takes (docs/results.md, "A faster expert,
+                    // an end knocked out of its slot takes (docs/studies/wire_expert.md, "A faster expert,
                     // grasps behind the teeth").
                     pos_gain: if solid { 24.0 } else { 12.0 },
                     carry_speed: if solid { 0.6 } else { 0.4 },

@@ -35,7 +35,7 @@ const SAMPLES: usize = 41;
 /// pads 1.2 cm of wire before the tip. The rest lie on the body behind it ([`grasp_pose`]): an
 /// end dragged among the teeth (a neighbour's carry pulls a seated wire back by 1–5 cm, or drags
 /// a loose end across the comb) is reached only behind them, and carried by its body
-/// (docs/results.md, "A faster expert, grasps behind the teeth").
+/// (docs/studies/wire_expert.md, "A faster expert, grasps behind the teeth").
 const WIRE_OFFSETS: [f64; 10] = [0.0, -0.01, 0.008, -0.02, -0.03, -0.04, -0.05, -0.06, -0.07, -0.08];
 /// Angles (rad) the fingers may close at off square across a wire, in the order tried, where no
 /// square grasp of [`WIRE_OFFSETS`] clears the teeth: an end lying diagonally across the band of
@@ -105,7 +105,7 @@ fn clearance(v: &TaskView, s: usize, u: f64, opening: f64) -> f64 {
 /// solid comb (negative: they overlap; infinite without teeth): the footprint of [`clearance`],
 /// grown by [`TOOTH_MARGIN`]. Other wires do not count: the fingers push a wire aside where a
 /// tooth stops them (and in a crowd of ends no point of a wire's last segment clears the 8.8
-/// cm-wide footprint of [`clearance`]; docs/results.md).
+/// cm-wide footprint of [`clearance`]; docs/studies/wire_expert.md).
 fn tooth_clearance(v: &TaskView, s: usize, u: f64, skew: f64, opening: f64) -> f64 {
     let (g, yaw) = grasp_pose(v, s, u);
     footprint_tooth_clearance(v, g, [(yaw + skew).cos(), (yaw + skew).sin()], opening)

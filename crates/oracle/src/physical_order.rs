@@ -9,11 +9,11 @@ use wiresort_env::{Comb, WireSortEnv};
 /// one would drag it, and nothing holds a seated end). Over a solid comb the lower one is moved
 /// first: dragging the unseated ones on top of it does no harm, its teeth hold it once seated,
 /// and the wires laid after it pass over it instead of sweeping under it (N = 3, 30 episodes:
-/// top first 70 %, lower first 97 %; docs/results.md) — unless its carry would pass over the
+/// top first 70 %, lower first 97 %; docs/studies/wire_expert.md) — unless its carry would pass over the
 /// upper one and wrap the two round each other ([`lower_first_pairs`]). Over a solid comb, too,
 /// a wire whose carry swings its body across another's slot is seated before that one
 /// ([`sweep_pairs`]: the body would sweep the seated end out), wherever that contradicts no
-/// crossing (expert, random order: N = 3 90.0 → 96.5 %, N = 4 66 → 85 %; docs/results.md).
+/// crossing (expert, random order: N = 3 90.0 → 96.5 %, N = 4 66 → 85 %; docs/studies/wire_expert.md).
 /// Sticks keep the plan.
 pub fn episode_order(planned: &[usize], env: &WireSortEnv) -> Vec<usize> {
     let wires = env.wires();

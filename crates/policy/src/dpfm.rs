@@ -54,7 +54,7 @@ impl Default for DpfmConfig {
             model: DpfmModel { unet: UnetConfig::default(), chunk: ChunkConfig::N1 },
             norm: NormKind::Zscore,
             stop_at_boundary: false,
-            // Measured at N = 2 (docs/results.md): 0 → 21 %, 0.5 → 82 %, 0.75 → 94 % success.
+            // Measured at N = 2 (docs/studies/dpfm_bc.md): 0 → 21 %, 0.5 → 82 %, 0.75 → 94 % success.
             context: ContextTraining { raw: false, dropout: 0.75 },
             ema_decay: 0.999,
             valid_samples: 4096,

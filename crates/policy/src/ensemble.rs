@@ -11,7 +11,7 @@
 //! `eval`, `render`, a residual base and the Python package load it like any policy.
 //!
 //! At 200 demonstrations single MLP-BC runs differ by ±15 points of success with the training
-//! seed alone (docs/results.md); averaging members trained on the same data with other
+//! seed alone (docs/studies/bc_200_demos.md); averaging members trained on the same data with other
 //! seeds removes the part of each network's error that the others do not share.
 
 use std::path::PathBuf;

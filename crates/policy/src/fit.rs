@@ -75,7 +75,7 @@ pub enum Keep {
     BestValid,
     /// The last epoch: at 200 demos the validation loss bottoms out early while closed-loop
     /// success keeps rising (N = 1 MLP-BC, three seeds: 38 % best-validation, 64 % last, 61 %
-    /// closed-loop-selected; docs/results.md).
+    /// closed-loop-selected; docs/studies/mlp_chunks_mixture_ensembles.md).
     Last,
 }
 

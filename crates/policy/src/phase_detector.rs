@@ -125,7 +125,7 @@ pub enum PhaseSourceSpec {
     /// The learned detector in this run directory.
     Learned(PathBuf),
     /// The tracker's phase with the active object of the learned detector in this run directory
-    /// (each is the better of the two at its half of the label: docs/results.md).
+    /// (each is the better of the two at its half of the label: docs/studies/phase_detector.md).
     Hybrid(PathBuf),
 }
 

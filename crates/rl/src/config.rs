@@ -134,7 +134,7 @@ impl RlConfig {
     /// γ 0.97, τ 0.005, critic lr 1e-4 × 4 updates/step, actor lr 5e-6 once per step, 15k
     /// critic-only warm-up, batch 512 with 50 % demos, buffer 2e5, α 0.2, ~466k steps; bf16
     /// matmuls where the CPU has native bf16 ([`Precision::fastest_on_cpu`]: the whole loop 1.47×
-    /// f32 with AMX, `wiresort bench residual`, docs/results.md).
+    /// f32 with AMX, `wiresort bench residual`, docs/studies/residual_loop_throughput.md).
     pub fn study() -> Self {
         Self {
             algo: Algo::ResidualTd3,
@@ -177,7 +177,7 @@ impl RlConfig {
     /// precision (bf16 where the CPU has it natively; the resolved value is stored in the run's
     /// `config.json`, so a resumed run keeps it), and 8 environments per loop iteration
     /// (one batched base call and actor forward for all of them: 1.37× the env steps per second of
-    /// one environment, the same success within sampling error; docs/results.md).
+    /// one environment, the same success within sampling error; docs/studies/residual_loop_throughput.md).
     pub fn cpu() -> Self {
         Self {
             envs: 8,

@@ -74,7 +74,7 @@ pub struct CommonTrainArgs {
     pub threads: usize,
     /// Also save the model every K epochs into RUN_DIR/snapshots/epoch_NNNN (each a checkpoint
     /// `wiresort eval` takes), to pick a checkpoint by closed-loop success: at 200 demos the
-    /// validation loss does not track it (docs/results.md).
+    /// validation loss does not track it (docs/studies/bc_200_demos.md).
     #[arg(long, value_name = "K", default_value_t = 0)]
     pub snapshot_every: usize,
     /// Which epoch becomes the run's checkpoint (model.safetensors) [default: last for bc (200
@@ -97,7 +97,7 @@ pub struct CommonTrainArgs {
     /// Train M networks, with the training seeds seed, seed + 1, …, seed + M − 1, into
     /// RUN_DIR/members/m0 … and make RUN_DIR their ensemble checkpoint (`wiresort ensemble`):
     /// it executes their mean action. N = 1 MLP-BC at 200 demos: one network 57–69 %, three
-    /// 77.5–83 % (docs/results.md). M times the training time.
+    /// 77.5–83 % (docs/studies/mlp_chunks_mixture_ensembles.md). M times the training time.
     #[arg(long, value_name = "M", default_value_t = 1)]
     pub members: usize,
 }
@@ -108,7 +108,7 @@ pub enum KeepArg {
     /// The epoch of lowest validation loss.
     BestValid,
     /// The last epoch (at 200 demos MLP-BC's validation loss bottoms out early while its success
-    /// keeps rising: docs/results.md).
+    /// keeps rising: docs/studies/mlp_chunks_mixture_ensembles.md).
     Last,
 }
 
@@ -217,7 +217,7 @@ pub struct TrainBcArgs {
     hidden: Vec<usize>,
     /// Widths of a shared per-object encoder, comma separated (e.g. `64,64`): the same small MLP
     /// maps each stick's or wire's block of the observation before the trunk (`none`: flat input).
-    /// Default: 64,64 on wire datasets (N = 2: 46 % flat → 73 %, docs/results.md), none on sticks.
+    /// Default: 64,64 on wire datasets (N = 2: 46 % flat → 73 %, docs/studies/learning_on_wires.md), none on sticks.
     #[arg(long, value_delimiter = ',', value_parser = parse_width)]
     object_encoder: Option<Vec<Option<usize>>>,
     /// Pool the object encodings (attention and max over the objects) instead of concatenating
@@ -242,14 +242,14 @@ pub struct TrainBcArgs {
     /// Action chunk `hH_eE`: the network predicts the next H actions from each observation
     /// (masked MSE past a demo's end) and the policy executes the first E before predicting
     /// again. N = 1 at 200 demos, six seeds: 63 % one action per step → 83 % with h4_e3
-    /// (docs/results.md). Default: one action per step.
+    /// (docs/studies/mlp_chunks_mixture_ensembles.md). Default: one action per step.
     #[arg(long, value_name = "hH_eE")]
     chunk: Option<wiresort_policy::chunks::ActionChunk>,
     /// Output head: a mixture of K diagonal Gaussians over the action (chunk), trained by its
     /// negative log-likelihood (robomimic's BC-GMM); the policy acts with the heaviest
     /// component's mean, so two answers in the demos for one state give one of them, not their
     /// average. N = 1 at 200 demos with `--chunk h4_e3`: one network 79.5 → 94.75 % with K = 2
-    /// (two seeds / four seeds, test seed 1000), an ensemble of three 97 % (docs/results.md).
+    /// (two seeds / four seeds, test seed 1000), an ensemble of three 97 % (docs/studies/mlp_chunks_mixture_ensembles.md).
     /// Default: one tanh action trained by MSE.
     #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
     gmm_modes: Option<u64>,
@@ -275,7 +275,7 @@ pub struct TrainDpfmArgs {
     #[arg(long, default_value = "h8_e4_i20")]
     config: ChunkConfig,
     /// U-Net channels per level, comma separated (Chi et al.: 256,512,1024; measured trade-offs in
-    /// docs/results.md).
+    /// docs/studies/dpfm_bc.md).
     #[arg(long, value_delimiter = ',', default_value = "32,64,128")]
     channels: Vec<usize>,
     /// Hidden widths of the Mish MLP encoding the policy input before FiLM, comma separated
