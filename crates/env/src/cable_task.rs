@@ -5,7 +5,7 @@ use wiresort_sim::{Physics, Pose};
 
 use crate::cable_config::CableTaskConfig;
 use crate::cable_layout::{GRASP_FROM_TIP, grasp_point};
-use crate::task::StickError;
+use crate::task::PlacementError;
 use crate::wire_geometry::{Point, arc_lengths, crossings, resample};
 
 /// One wire as the expert and the observation see it.
@@ -60,13 +60,13 @@ impl WireState {
     }
 
     /// Distance of the end from its slot and its direction error (rad, in [0, π]).
-    pub fn error(&self) -> StickError {
+    pub fn error(&self) -> PlacementError {
         let s = &self.slot.pos;
         let pos =
             ((self.tip[0] - s[0]).powi(2) + (self.tip[1] - s[1]).powi(2) + (self.tip[2] - s[2]).powi(2))
                 .sqrt();
         let yaw = wrap_pi(self.tip_heading() - heading_of_x_axis(&self.slot.quat)).abs();
-        StickError { pos, yaw }
+        PlacementError { pos, yaw }
     }
 
     /// Straight-line distance from where the wire leaves the clamp to its end (m).

@@ -215,7 +215,11 @@ impl EnvConfig {
     /// checkpoints written before they stored their task: the default sticks or wires config
     /// with the layout's object count.
     pub fn for_layout(layout: &crate::ObsLayout) -> Self {
-        if layout.is_wires() { Self::for_cables(layout.sticks()) } else { Self::for_sticks(layout.sticks()) }
+        if layout.is_wires() {
+            Self::for_cables(layout.objects())
+        } else {
+            Self::for_sticks(layout.objects())
+        }
     }
 
     /// The default configuration of the wire task with `wires` wires.

@@ -9,7 +9,7 @@ use crate::config::EnvConfig;
 use crate::error::EnvError;
 use crate::obs::{ACTION_DIM, ACTION_NAMES, ObsLayout};
 use crate::reset::sample_placement;
-use crate::task::{self, StickError};
+use crate::task::{self, PlacementError};
 
 /// A wire whose end lies this fraction of its free length from the clamp is called taut.
 pub const TAUT_FRACTION: f64 = 0.97;
@@ -46,7 +46,7 @@ pub struct StepInfo {
     /// Control steps taken in this episode (1 after the first step).
     pub step: usize,
     /// Position and yaw error of every stick.
-    pub stick_errors: Vec<StickError>,
+    pub placement_errors: Vec<PlacementError>,
     /// Which sticks are within tolerance.
     pub placed: Vec<bool>,
     /// Set when the physics diverged: the episode is truncated, and the returned observation is
@@ -238,7 +238,7 @@ impl WireSortEnv {
         self.t += 1;
         // The wires are read once per step: errors, separation and the observation share them.
         let wires = self.wires();
-        let (errors, placed) = self.stick_errors(&wires);
+        let (errors, placed) = self.placement_errors(&wires);
         let (mut reward, mut success) = task::reward(&errors, &self.config);
         if success && self.config.task == TaskKind::Cables {
             success = separated(&wires, self.config.cable_task().separation_length);
@@ -272,7 +272,7 @@ impl WireSortEnv {
             terminated,
             truncated,
             success,
-            info: StepInfo { step: self.t, stick_errors: errors, placed, divergence, taut },
+            info: StepInfo { step: self.t, placement_errors: errors, placed, divergence, taut },
         })
     }
 
@@ -314,8 +314,8 @@ impl WireSortEnv {
 
     /// Every object's error to its goal, and whether it counts as placed (`wires`: the wires'
     /// state, empty for sticks).
-    fn stick_errors(&self, wires: &[WireState]) -> (Vec<StickError>, Vec<bool>) {
-        let errors: Vec<StickError> = match self.config.task {
+    fn placement_errors(&self, wires: &[WireState]) -> (Vec<PlacementError>, Vec<bool>) {
+        let errors: Vec<PlacementError> = match self.config.task {
             TaskKind::Sticks => (0..self.config.objects)
                 .map(|i| {
                     let goal = self.physics.goal_pose(i);

@@ -152,14 +152,14 @@ impl ObsLayout {
     }
 
     /// Number of objects (sticks or wires) this layout describes.
-    pub fn sticks(&self) -> usize {
+    pub fn objects(&self) -> usize {
         self.fields.iter().filter(|f| f.name.ends_with("_goal") || f.name.ends_with("_slot_pos")).count()
     }
 
     /// The objects' blocks: every object's fields follow the proprioceptive ones, object by object
     /// (10 values per stick, 5 + 3·keypoints per wire).
     pub fn object_blocks(&self) -> ObjectBlocks {
-        let count = self.sticks();
+        let count = self.objects();
         let start =
             self.fields.iter().position(|f| f.name.starts_with("stick") || f.name.starts_with("wire"));
         let start = start.map_or(self.dim(), |i| self.fields[i].start);
@@ -205,7 +205,7 @@ mod tests {
         for n in 1..=4 {
             let l = ObsLayout::new(n);
             assert_eq!(l.dim(), 50 + 10 * n);
-            assert_eq!(l.sticks(), n);
+            assert_eq!(l.objects(), n);
             assert_eq!(l.column_names().len(), l.dim());
         }
         let l = ObsLayout::new(2);

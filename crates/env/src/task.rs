@@ -5,9 +5,10 @@ use wiresort_sim::rotation::{heading_of_x_axis, wrap_half_pi};
 
 use crate::config::{EnvConfig, RewardMode};
 
-/// Per-stick placement errors.
+/// Placement errors of one object: a stick's centre and yaw, or a wire end's position and
+/// direction, against its goal.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StickError {
+pub struct PlacementError {
     /// Distance between stick centre and goal (m).
     pub pos: f64,
     /// |yaw − goal yaw| modulo π (rad), in [0, π/2].
@@ -15,20 +16,20 @@ pub struct StickError {
 }
 
 /// Errors of a stick pose against its goal position and the task's goal yaw.
-pub fn stick_error(stick: &Pose, goal_pos: &[f64; 3], goal_yaw: f64) -> StickError {
+pub fn stick_error(stick: &Pose, goal_pos: &[f64; 3], goal_yaw: f64) -> PlacementError {
     let d = (0..3).map(|k| (stick.pos[k] - goal_pos[k]).powi(2)).sum::<f64>().sqrt();
     let yaw = wrap_half_pi(heading_of_x_axis(&stick.quat) - goal_yaw).abs();
-    StickError { pos: d, yaw }
+    PlacementError { pos: d, yaw }
 }
 
 /// Whether one stick is within the success tolerances.
-pub fn placed(e: &StickError, config: &EnvConfig) -> bool {
+pub fn placed(e: &PlacementError, config: &EnvConfig) -> bool {
     let (pos_tol, yaw_tol) = config.tolerances();
     e.pos <= pos_tol && e.yaw <= yaw_tol
 }
 
 /// Success (every stick placed) and the reward for it.
-pub fn reward(errors: &[StickError], config: &EnvConfig) -> (f64, bool) {
+pub fn reward(errors: &[PlacementError], config: &EnvConfig) -> (f64, bool) {
     let success = errors.iter().all(|e| placed(e, config));
     let bonus = if success { config.success_bonus } else { 0.0 };
     let r = match config.reward {

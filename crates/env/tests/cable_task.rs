@@ -59,7 +59,7 @@ fn observations_follow_the_index_map_and_resets_are_seeded_and_settled() {
     assert_eq!(p.wires.len(), 2);
     assert!(p.sticks.is_empty());
     let map = env.obs_index_map().clone();
-    assert_eq!(map.sticks(), 2);
+    assert_eq!(map.objects(), 2);
     for (i, w) in p.wires.iter().enumerate() {
         let tip = &a[map.range(&format!("wire{i}_end_pos")).unwrap()];
         let keys = &a[map.range(&format!("wire{i}_keypoints")).unwrap()];

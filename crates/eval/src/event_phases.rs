@@ -45,7 +45,7 @@ pub const MOVED: f64 = 0.02;
 /// Horizontal distance from `p` to object `s`'s axis (a segment of `half_length` for sticks, a
 /// point for a wire's grasp point).
 fn to_axis(v: &TaskView, s: usize, p: &[f64; 3]) -> f64 {
-    let o = &v.sticks[s];
+    let o = &v.objects[s];
     let (sin, cos) = o.yaw.sin_cos();
     let (dx, dy) = (p[0] - o.pos[0], p[1] - o.pos[1]);
     let along = (dx * cos + dy * sin).clamp(-v.geometry.half_length, v.geometry.half_length);
@@ -53,7 +53,7 @@ fn to_axis(v: &TaskView, s: usize, p: &[f64; 3]) -> f64 {
 }
 
 fn to_goal(v: &TaskView, s: usize) -> f64 {
-    let (o, g) = (v.sticks[s].pos, v.goals[s]);
+    let (o, g) = (v.objects[s].pos, v.goals[s]);
     ((o[0] - g[0]).powi(2) + (o[1] - g[1]).powi(2)).sqrt()
 }
 
@@ -63,8 +63,8 @@ fn next_lifts(views: &[TaskView]) -> Vec<Option<usize>> {
     let mut next = None;
     for t in (0..views.len()).rev() {
         let v = &views[t];
-        let up = |s: usize, v: &TaskView| v.sticks[s].pos[2] > v.geometry.resting_z + LIFTED;
-        let started = (0..v.sticks.len()).find(|&s| up(s, v) && (t == 0 || !up(s, &views[t - 1])));
+        let up = |s: usize, v: &TaskView| v.objects[s].pos[2] > v.geometry.resting_z + LIFTED;
+        let started = (0..v.objects.len()).find(|&s| up(s, v) && (t == 0 || !up(s, &views[t - 1])));
         if started.is_some() {
             next = started;
         }
@@ -88,7 +88,7 @@ pub fn event_labels(views: &[TaskView], grips: &[f32]) -> Vec<(Phase, usize)> {
         let free = |p: Phase| matches!(p, Phase::Approach | Phase::Descend | Phase::Grasp);
         let target = |current: usize| {
             next[t].unwrap_or_else(|| {
-                (0..v.sticks.len())
+                (0..v.objects.len())
                     .filter(|&s| !v.placed(s))
                     .min_by(|&a, &b| to_axis(v, a, &e).total_cmp(&to_axis(v, b, &e)))
                     .unwrap_or(current)
@@ -98,7 +98,7 @@ pub fn event_labels(views: &[TaskView], grips: &[f32]) -> Vec<(Phase, usize)> {
             active = target(active);
         }
         let s = active;
-        let o = v.sticks[s].pos;
+        let o = v.objects[s].pos;
         let height = o[2] - v.geometry.resting_z;
         let near = to_axis(v, s, &e) < NEAR;
         let coming_down = e[2] - o[2] < ABOVE;

@@ -15,7 +15,7 @@
 //! without guessing the object from the hand's motion as the tracker must.
 
 use serde::Serialize;
-use wiresort_oracle::{OracleConfig, Phase, PhaseMachine, StickOrder, TaskView};
+use wiresort_oracle::{ObjectOrder, OracleConfig, Phase, PhaseMachine, TaskView};
 use wiresort_policy::phase_detector::PhaseAccuracy;
 
 use crate::event_phases::event_labels;
@@ -99,11 +99,11 @@ impl RolloutLabels {
     /// The object order the rollout followed (first lifts, then the rest by index).
     pub fn executed_order(&self) -> Vec<usize> {
         let Some(first) = self.views.first() else { return Vec::new() };
-        let n = first.sticks.len();
+        let n = first.objects.len();
         let rest = first.geometry.resting_z;
         let mut lifted: Vec<(usize, usize)> = (0..n)
             .filter_map(|s| {
-                self.views.iter().position(|v| v.sticks[s].pos[2] > rest + LIFTED).map(|t| (t, s))
+                self.views.iter().position(|v| v.objects[s].pos[2] > rest + LIFTED).map(|t| (t, s))
             })
             .collect();
         lifted.sort();
@@ -116,7 +116,7 @@ impl RolloutLabels {
     /// The `rules` labels of every step (see the module docs).
     pub fn rule_labels(&self, cfg: &OracleConfig) -> Vec<(Phase, usize)> {
         let order = self.executed_order();
-        let mut m = PhaseMachine::new(cfg.clone(), StickOrder::Given(order.clone()), order.len());
+        let mut m = PhaseMachine::new(cfg.clone(), ObjectOrder::Given(order.clone()), order.len());
         self.views.iter().map(|v| m.update(v)).collect()
     }
 

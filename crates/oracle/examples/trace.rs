@@ -46,13 +46,13 @@ fn main() {
         let p = env.privileged();
         let v = TaskView::from_privileged(&p, geometry);
         let s = expert.act(&p);
-        let st = v.sticks[s.active];
-        let others: String = (0..v.sticks.len())
+        let st = v.objects[s.active];
+        let others: String = (0..v.objects.len())
             .filter(|&i| i != s.active)
             .map(|i| {
                 format!(
                     " s{i} ({:+.3},{:+.3},{:.3})",
-                    v.sticks[i].pos[0], v.sticks[i].pos[1], v.sticks[i].pos[2]
+                    v.objects[i].pos[0], v.objects[i].pos[1], v.objects[i].pos[2]
                 )
             })
             .collect();
@@ -108,7 +108,7 @@ fn main() {
                 out.success,
                 env.elapsed(),
                 out.info.divergence,
-                out.info.stick_errors
+                out.info.placement_errors
             );
             break;
         }

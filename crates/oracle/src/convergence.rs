@@ -46,7 +46,7 @@ pub fn grasp_and_drag_difference(k: usize, seed: u64) -> Result<ConvergenceRow, 
     let d = |i: usize| a.tip[i] - b.tip[i];
     let cos = (0..3).map(|i| a.tip_dir[i] * b.tip_dir[i]).sum::<f64>().clamp(-1.0, 1.0);
     let (pos_tol, dir_tol) = fine.config().tolerances();
-    let in_slot = |e: wiresort_env::task::StickError| e.pos <= pos_tol && e.yaw <= dir_tol;
+    let in_slot = |e: wiresort_env::task::PlacementError| e.pos <= pos_tol && e.yaw <= dir_tol;
     Ok(ConvergenceRow {
         position: (d(0) * d(0) + d(1) * d(1) + d(2) * d(2)).sqrt(),
         direction: cos.acos(),

@@ -7,7 +7,7 @@ use wiresort_sim::mjcf::TABLE_TOP_Z;
 use crate::config::OracleConfig;
 use std::f64::consts::PI;
 
-use crate::fsm::{PhaseMachine, StickOrder, wrap_pi};
+use crate::fsm::{ObjectOrder, PhaseMachine, wrap_pi};
 use crate::phase::Phase;
 use crate::view::{ObjectGeometry, TaskView};
 
@@ -46,7 +46,8 @@ impl Expert {
     /// heads to them instead).
     pub fn new(cfg: OracleConfig, order: Vec<usize>, geometry: ObjectGeometry) -> Self {
         let n = order.len();
-        let order = if cfg.resync && cfg.infer_order { StickOrder::Infer } else { StickOrder::Given(order) };
+        let order =
+            if cfg.resync && cfg.infer_order { ObjectOrder::Infer } else { ObjectOrder::Given(order) };
         Self { fsm: PhaseMachine::new(cfg, order, n), geometry, grasp_xy: None, carry_heading: None }
     }
 
@@ -78,7 +79,7 @@ impl Expert {
     /// options, the first step of a transport picks the one ending closest to the home heading
     /// (the wrist stays within its range); later steps keep to that choice.
     fn carry_turn(&mut self, v: &TaskView, s: usize) -> f64 {
-        let base = v.geometry.wrap(v.goal_yaws[s] - v.sticks[s].yaw);
+        let base = v.geometry.wrap(v.goal_yaws[s] - v.objects[s].yaw);
         // The equivalent turns: modulo π for a stick, modulo 2π for a wire's end.
         let period = if v.geometry.half_turn_symmetric { PI } else { 2.0 * PI };
         let current = v.finger_heading();
@@ -105,7 +106,7 @@ impl Expert {
 
     fn control(&mut self, v: &TaskView, phase: Phase, s: usize) -> Action {
         let c = self.fsm.config().clone();
-        let st = v.sticks[s];
+        let st = v.objects[s];
         let e = v.eef_pos;
         let goal = v.goals[s];
         if phase != Phase::Lift {

@@ -20,7 +20,7 @@ use wiresort_env::cable_layout::GRASP_FROM_TIP;
 
 /// How the machine picks the next stick.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub enum StickOrder {
+pub enum ObjectOrder {
     /// A known order (the expert's own, or `fixed` = 0, 1, ...).
     Given(Vec<usize>),
     /// Unknown order (a tracker for random/paired-order policies): while approaching, the active
@@ -36,7 +36,7 @@ fn dist_xy(a: &[f64; 3], b: &[f64; 3]) -> f64 {
 #[derive(Debug, Clone)]
 pub struct PhaseMachine {
     cfg: OracleConfig,
-    order: StickOrder,
+    order: ObjectOrder,
     phase: Phase,
     active: usize,
     steps_in_phase: usize,
@@ -59,10 +59,10 @@ pub struct PhaseMachine {
 
 impl PhaseMachine {
     /// A machine for `sticks` sticks.
-    pub fn new(cfg: OracleConfig, order: StickOrder, sticks: usize) -> Self {
+    pub fn new(cfg: OracleConfig, order: ObjectOrder, sticks: usize) -> Self {
         let active = match &order {
-            StickOrder::Given(o) => o.first().copied().unwrap_or(0),
-            StickOrder::Infer => 0,
+            ObjectOrder::Given(o) => o.first().copied().unwrap_or(0),
+            ObjectOrder::Infer => 0,
         };
         Self {
             cfg,
@@ -124,7 +124,7 @@ impl PhaseMachine {
         let first = if v.geometry.half_turn_symmetric {
             home
         } else {
-            home - wrap_pi(v.goal_yaws[s] - v.sticks[s].yaw)
+            home - wrap_pi(v.goal_yaws[s] - v.objects[s].yaw)
         };
         let reference = self.grasp_ref.unwrap_or(first);
         let g = self.grasp_choice(v, s);
@@ -176,8 +176,8 @@ impl PhaseMachine {
 
     fn next_stick(&self, v: &TaskView) -> Option<usize> {
         match &self.order {
-            StickOrder::Given(o) => o.iter().copied().find(|&s| !self.finished[s]),
-            StickOrder::Infer => self.infer_stick(v),
+            ObjectOrder::Given(o) => o.iter().copied().find(|&s| !self.finished[s]),
+            ObjectOrder::Infer => self.infer_stick(v),
         }
     }
 
@@ -185,9 +185,9 @@ impl PhaseMachine {
     /// has travelled 1 cm, the one the wrist is turning to grasp (else the nearest); after, the
     /// one whose direction from where the approach began best matches the way it travelled.
     fn infer_stick(&self, v: &TaskView) -> Option<usize> {
-        let open: Vec<usize> = (0..v.sticks.len()).filter(|&s| !self.finished[s]).collect();
+        let open: Vec<usize> = (0..v.objects.len()).filter(|&s| !self.finished[s]).collect();
         let e = v.eef_pos;
-        let targets: Vec<[f64; 3]> = (0..v.sticks.len()).map(|s| self.grasp_point(v, s)).collect();
+        let targets: Vec<[f64; 3]> = (0..v.objects.len()).map(|s| self.grasp_point(v, s)).collect();
         let dist = |s: usize| dist_xy(&e, &targets[s]);
         let nearest = open.iter().copied().min_by(|&a, &b| dist(a).total_cmp(&dist(b)))?;
         if dist(nearest) < 0.03 {
@@ -202,7 +202,7 @@ impl PhaseMachine {
         let travelled = (m[0] * m[0] + m[1] * m[1]).sqrt();
         if travelled < 0.01 {
             let Some(h0) = self.approach_heading else { return Some(nearest) };
-            let err = |s: usize, h: f64| wrap_half_pi(v.sticks[s].yaw + FRAC_PI_2 - h).abs();
+            let err = |s: usize, h: f64| wrap_half_pi(v.objects[s].yaw + FRAC_PI_2 - h).abs();
             let gain = |s: usize| err(s, h0) - err(s, v.finger_heading());
             let best = open.iter().copied().max_by(|&a, &b| gain(a).total_cmp(&gain(b)))?;
             return Some(if gain(best) > 0.02 { best } else { nearest });
@@ -235,7 +235,7 @@ impl PhaseMachine {
     /// line): the grip site within 1 cm of that stretch and 1.5 cm of the grasp height above its
     /// nearest point.
     pub fn holding(&self, v: &TaskView, s: usize) -> bool {
-        let (c, st, e, g) = (&self.cfg, v.sticks[s], v.eef_pos, v.geometry);
+        let (c, st, e, g) = (&self.cfg, v.objects[s], v.eef_pos, v.geometry);
         let w = v.gripper_width;
         let closed_on = w > 0.5 * g.diameter && w < g.diameter + c.grasp_width_margin + 0.002;
         if g.solid_teeth
@@ -269,7 +269,7 @@ impl PhaseMachine {
     /// stands.
     fn resynced(&self, v: &TaskView) -> Option<Phase> {
         let (c, s) = (&self.cfg, self.active);
-        let (st, e) = (v.sticks[s], v.eef_pos);
+        let (st, e) = (v.objects[s], v.eef_pos);
         let held = self.holding(v, s);
         let xy = dist_xy(&e, &self.grasp_point(v, s));
         let yaw = self.grasp_yaw_error(v, s).abs();
@@ -317,7 +317,7 @@ impl PhaseMachine {
             return (self.phase, self.active);
         }
         if self.phase == Phase::Approach
-            && matches!(self.order, StickOrder::Infer)
+            && matches!(self.order, ObjectOrder::Infer)
             && let Some(s) = self.infer_stick(v)
             && s != self.active
         {
@@ -338,7 +338,7 @@ impl PhaseMachine {
         }
         let c = &self.cfg;
         let s = self.active;
-        let st = v.sticks[s];
+        let st = v.objects[s];
         let e = v.eef_pos;
         let table = TABLE_TOP_Z;
         let resting_z = v.geometry.resting_z;

@@ -62,14 +62,14 @@ fn outside_footprint(d: [f64; 2], a: [f64; 2], n: [f64; 2], half_along: f64, hal
 /// it points the other way.
 fn towards_tip(v: &TaskView, s: usize) -> f64 {
     let a = axis(v, s);
-    let (sin, cos) = v.sticks[s].yaw.sin_cos();
+    let (sin, cos) = v.objects[s].yaw.sin_cos();
     if a[0] * cos + a[1] * sin >= 0.0 { 1.0 } else { -1.0 }
 }
 
 /// Unit vector along stick `s`'s axis, oriented so that the same stick gives the same vector
 /// whichever of its two headings (modulo π) a view reports.
 pub(crate) fn axis(v: &TaskView, s: usize) -> [f64; 2] {
-    let (sin, cos) = v.sticks[s].yaw.sin_cos();
+    let (sin, cos) = v.objects[s].yaw.sin_cos();
     if cos > 1e-9 || (cos.abs() <= 1e-9 && sin > 0.0) { [cos, sin] } else { [-cos, -sin] }
 }
 
@@ -79,14 +79,14 @@ pub(crate) fn axis(v: &TaskView, s: usize) -> [f64; 2] {
 fn clearance(v: &TaskView, s: usize, u: f64, opening: f64) -> f64 {
     let a = axis(v, s);
     let n = [-a[1], a[0]];
-    let c = v.sticks[s].pos;
+    let c = v.objects[s].pos;
     let g = [c[0] + u * a[0], c[1] + u * a[1]];
     let half_along = FINGER_HALF_WIDTH + MARGIN;
     let half_across = opening.min(MAX_OPENING) / 2.0 + FINGER_OUTSIDE + MARGIN;
     let radius = v.geometry.diameter / 2.0;
     let half_len = v.geometry.half_length;
     let mut best = f64::INFINITY;
-    for (j, other) in v.sticks.iter().enumerate() {
+    for (j, other) in v.objects.iter().enumerate() {
         if j == s {
             continue;
         }
@@ -157,7 +157,7 @@ pub struct GraspChoice {
 pub fn choose_grasp(v: &TaskView, s: usize, slide: f64, openings: &[f64]) -> GraspChoice {
     let first = openings.first().copied().unwrap_or(MAX_OPENING);
     let centre = GraspChoice { offset: 0.0, opening: first, skew: 0.0 };
-    if slide <= 0.0 || v.sticks.len() < 2 {
+    if slide <= 0.0 || v.objects.len() < 2 {
         return centre;
     }
     if v.geometry.half_length <= 0.0 {
@@ -272,7 +272,7 @@ pub fn body_point(body: &[[f64; 3]], arc: f64) -> Option<([f64; 3], f64)> {
 /// on the wire's centre line ([`TaskView::bodies`]; its heading there, towards the tip), where
 /// the view has one.
 pub fn grasp_pose(v: &TaskView, s: usize, u: f64) -> ([f64; 3], f64) {
-    let line = (point_on(v, s, u), v.sticks[s].yaw);
+    let line = (point_on(v, s, u), v.objects[s].yaw);
     let body = match v.bodies.get(s) {
         Some(b) if b.len() >= 2 && v.geometry.half_length <= 0.0 => b,
         _ => return line,
@@ -290,14 +290,14 @@ pub fn grasp_pose(v: &TaskView, s: usize, u: f64) -> ([f64; 3], f64) {
 /// The point of stick `s` at offset `u` along its axis (m, world; the centre's height).
 pub fn point_on(v: &TaskView, s: usize, u: f64) -> [f64; 3] {
     let a = axis(v, s);
-    let c = v.sticks[s].pos;
+    let c = v.objects[s].pos;
     [c[0] + u * a[0], c[1] + u * a[1], c[2]]
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::view::{ObjectGeometry, StickView};
+    use crate::view::{ObjectGeometry, ObjectView};
     use std::f64::consts::FRAC_PI_2;
 
     fn view(sticks: &[([f64; 2], f64)]) -> TaskView {
@@ -305,7 +305,7 @@ mod tests {
             eef_pos: [0.0, 0.0, 1.0],
             eef_mat: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
             gripper_width: 0.08,
-            sticks: sticks.iter().map(|&(p, yaw)| StickView { pos: [p[0], p[1], 0.8], yaw }).collect(),
+            objects: sticks.iter().map(|&(p, yaw)| ObjectView { pos: [p[0], p[1], 0.8], yaw }).collect(),
             goals: vec![[0.0; 3]; sticks.len()],
             goal_yaws: vec![0.0; sticks.len()],
             geometry: ObjectGeometry {
@@ -343,7 +343,7 @@ mod tests {
         assert!(clearance(&v, 0, 0.0, 0.08) < 0.0);
         // The same stick reported with the opposite heading gets the same point.
         let mut flipped = v.clone();
-        flipped.sticks[0].yaw = std::f64::consts::PI;
+        flipped.objects[0].yaw = std::f64::consts::PI;
         let w = choose_grasp(&flipped, 0, 0.06, &[0.08]).offset;
         let (p, q) = (point_on(&v, 0, u), point_on(&flipped, 0, w));
         assert!((p[0] - q[0]).abs() < 1e-12 && (p[1] - q[1]).abs() < 1e-12, "{p:?} {q:?}");

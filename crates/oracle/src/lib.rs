@@ -26,7 +26,7 @@ pub use config::OracleConfig;
 pub use episode::{ActionNoise, Driver, Episode, run_driven, run_expert};
 pub use error::OracleError;
 pub use expert::{Expert, ExpertStep};
-pub use fsm::{PhaseMachine, StickOrder};
+pub use fsm::{ObjectOrder, PhaseMachine};
 pub use order::{OrderMode, PlannedEpisode, permutations, plan};
 pub use phase::Phase;
 pub use tracker::{PhaseTracker, context_one_hot};

@@ -11,7 +11,7 @@ use wiresort_env::ObsLayout;
 
 use crate::config::OracleConfig;
 use crate::error::OracleError;
-use crate::fsm::{PhaseMachine, StickOrder};
+use crate::fsm::{ObjectOrder, PhaseMachine};
 use crate::phase::Phase;
 use crate::view::{ObjectGeometry, TaskView};
 
@@ -35,8 +35,8 @@ impl PhaseTracker {
         geometry: ObjectGeometry,
         order: Option<Vec<usize>>,
     ) -> Self {
-        let n = layout.sticks();
-        let order = order.map_or(StickOrder::Infer, StickOrder::Given);
+        let n = layout.objects();
+        let order = order.map_or(ObjectOrder::Infer, ObjectOrder::Given);
         Self { fsm: PhaseMachine::new(cfg, order, n), layout, goal_yaw, geometry }
     }
 
@@ -53,8 +53,8 @@ impl PhaseTracker {
     }
 
     /// Number of sticks.
-    pub fn sticks(&self) -> usize {
-        self.layout.sticks()
+    pub fn objects(&self) -> usize {
+        self.layout.objects()
     }
 }
 

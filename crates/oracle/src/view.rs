@@ -11,7 +11,7 @@ use crate::error::OracleError;
 
 /// Position and heading of one stick.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StickView {
+pub struct ObjectView {
     /// Centre (m, world).
     pub pos: [f64; 3],
     /// Heading of the stick axis (rad); meaningful modulo π.
@@ -83,12 +83,12 @@ fn wire_object(
     dir: [f64; 3],
     slot: [f64; 3],
     slot_dir: [f64; 3],
-) -> (StickView, ([f64; 3], f64)) {
+) -> (ObjectView, ([f64; 3], f64)) {
     let h = (dir[0] * dir[0] + dir[1] * dir[1]).sqrt().max(1e-9);
     let (ux, uy) = (dir[0] / h, dir[1] / h);
     let pos = [tip[0] - GRASP_FROM_TIP * ux, tip[1] - GRASP_FROM_TIP * uy, tip[2]];
     let goal = [slot[0] - GRASP_FROM_TIP * slot_dir[0], slot[1] - GRASP_FROM_TIP * slot_dir[1], slot[2]];
-    (StickView { pos, yaw: uy.atan2(ux) }, (goal, slot_dir[1].atan2(slot_dir[0])))
+    (ObjectView { pos, yaw: uy.atan2(ux) }, (goal, slot_dir[1].atan2(slot_dir[0])))
 }
 
 /// What the phase machine sees at one step.
@@ -100,8 +100,8 @@ pub struct TaskView {
     pub eef_mat: [f64; 9],
     /// Finger opening (m).
     pub gripper_width: f64,
-    /// Sticks.
-    pub sticks: Vec<StickView>,
+    /// The objects (sticks, or wires at their grasp points).
+    pub objects: Vec<ObjectView>,
     /// Goal positions.
     pub goals: Vec<[f64; 3]>,
     /// Goal yaw of every object (the task constant for sticks; each slot's own for wires).
@@ -119,7 +119,7 @@ impl TaskView {
     pub fn from_privileged(p: &PrivilegedState, geometry: ObjectGeometry) -> Self {
         let (sticks, goals): (Vec<_>, Vec<_>) = if p.wires.is_empty() {
             (
-                p.sticks.iter().map(|s| StickView { pos: s.pos, yaw: heading_of_x_axis(&s.quat) }).collect(),
+                p.sticks.iter().map(|s| ObjectView { pos: s.pos, yaw: heading_of_x_axis(&s.quat) }).collect(),
                 p.goals.iter().map(|g| (g.pos, p.goal_yaw)).collect(),
             )
         } else {
@@ -131,7 +131,7 @@ impl TaskView {
             eef_pos: p.eef_pos,
             eef_mat: p.eef_mat,
             gripper_width: p.gripper_width,
-            sticks,
+            objects: sticks,
             goals,
             goal_yaws,
             geometry,
@@ -164,7 +164,7 @@ impl TaskView {
             }
         }
         let fingers = field("gripper_qpos")?;
-        let n = layout.sticks();
+        let n = layout.objects();
         let mut sticks = Vec::with_capacity(n);
         let mut goals = Vec::with_capacity(n);
         let mut goal_yaws = Vec::with_capacity(n);
@@ -188,14 +188,14 @@ impl TaskView {
             goal_yaws.push(goal_yaw);
             let q = arr4(field(&format!("stick{i}_quat"))?);
             sticks
-                .push(StickView { pos: arr3(field(&format!("stick{i}_pos"))?), yaw: heading_of_x_axis(&q) });
+                .push(ObjectView { pos: arr3(field(&format!("stick{i}_pos"))?), yaw: heading_of_x_axis(&q) });
             goals.push(arr3(field(&format!("stick{i}_goal"))?));
         }
         Ok(Self {
             eef_pos: arr3(field("eef_pos")?),
             eef_mat,
             gripper_width: fingers[0] - fingers[1],
-            sticks,
+            objects: sticks,
             goals,
             goal_yaws,
             geometry,
@@ -205,7 +205,7 @@ impl TaskView {
 
     /// Whether object `s` lies on its goal (within the task's distance and angle tolerances).
     pub fn placed(&self, s: usize) -> bool {
-        let (st, g) = (&self.sticks[s], &self.goals[s]);
+        let (st, g) = (&self.objects[s], &self.goals[s]);
         let d = ((st.pos[0] - g[0]).powi(2) + (st.pos[1] - g[1]).powi(2) + (st.pos[2] - g[2]).powi(2)).sqrt();
         d <= self.geometry.pos_tol
             && self.geometry.wrap(st.yaw - self.goal_yaws[s]).abs() <= self.geometry.yaw_tol

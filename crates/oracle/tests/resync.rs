@@ -4,7 +4,7 @@
 use std::f64::consts::FRAC_PI_2;
 
 use wiresort_env::EnvConfig;
-use wiresort_oracle::{ObjectGeometry, OracleConfig, Phase, PhaseMachine, StickOrder, TaskView};
+use wiresort_oracle::{ObjectGeometry, ObjectOrder, OracleConfig, Phase, PhaseMachine, TaskView};
 use wiresort_sim::mjcf::{STICK_RADIUS, TABLE_TOP_Z};
 
 /// One stick along y at the origin of the table (its goal 30 cm away), the hand at `eef` with
@@ -14,7 +14,7 @@ fn view(eef: [f64; 3], width: f64, stick_z: f64) -> TaskView {
         eef_pos: eef,
         eef_mat: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
         gripper_width: width,
-        sticks: vec![wiresort_oracle::view::StickView { pos: [0.0, 0.0, stick_z], yaw: FRAC_PI_2 }],
+        objects: vec![wiresort_oracle::view::ObjectView { pos: [0.0, 0.0, stick_z], yaw: FRAC_PI_2 }],
         goals: vec![[0.3, 0.0, TABLE_TOP_Z + STICK_RADIUS]],
         goal_yaws: vec![FRAC_PI_2],
         geometry: ObjectGeometry::of(&EnvConfig::for_sticks(1)),
@@ -23,7 +23,7 @@ fn view(eef: [f64; 3], width: f64, stick_z: f64) -> TaskView {
 }
 
 fn machine(resync: bool) -> PhaseMachine {
-    PhaseMachine::new(OracleConfig { resync, ..OracleConfig::default() }, StickOrder::Given(vec![0]), 1)
+    PhaseMachine::new(OracleConfig { resync, ..OracleConfig::default() }, ObjectOrder::Given(vec![0]), 1)
 }
 
 #[test]
@@ -75,13 +75,13 @@ fn over_a_solid_comb_a_wire_held_by_its_body_behind_the_end_is_held() {
         eef_pos: grip,
         eef_mat: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
         gripper_width: geometry.diameter + 0.001,
-        sticks: vec![wiresort_oracle::view::StickView { pos: [-0.02, 0.0, z], yaw: 0.0 }],
+        objects: vec![wiresort_oracle::view::ObjectView { pos: [-0.02, 0.0, z], yaw: 0.0 }],
         goals: vec![[0.3, 0.0, z]],
         goal_yaws: vec![0.0],
         geometry,
         bodies: vec![body.clone()],
     };
-    let m = PhaseMachine::new(oracle.clone(), StickOrder::Given(vec![0]), 1);
+    let m = PhaseMachine::new(oracle.clone(), ObjectOrder::Given(vec![0]), 1);
     let at = |arc: f64| {
         let (p, _) = wiresort_oracle::grasp_point::body_point(&body, arc).unwrap();
         view([p[0], p[1], p[2] + oracle.grasp_height])

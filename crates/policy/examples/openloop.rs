@@ -10,7 +10,7 @@ use wiresort_policy::load_policy;
 fn main() {
     let a: Vec<String> = std::env::args().skip(1).collect();
     let dir = PathBuf::from(&a[0]);
-    let sticks = wiresort_policy::checkpoint::load_meta(&dir).expect("checkpoint").obs_layout.sticks();
+    let sticks = wiresort_policy::checkpoint::load_meta(&dir).expect("checkpoint").obs_layout.objects();
     let mut p = load_policy(&dir, tch::Device::Cpu, &ObsLayout::new(sticks)).expect("checkpoint");
     let f = DemoFile::open(&PathBuf::from(&a[1])).expect("dataset");
     for name in f.mask("valid").expect("mask").iter().take(3) {

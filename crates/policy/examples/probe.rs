@@ -11,7 +11,7 @@ fn main() {
     let (da, db) = (PathBuf::from(&a[0]), PathBuf::from(&a[1]));
     let seed: u64 = a[2].parse().unwrap();
     let t_end: usize = a[3].parse().unwrap();
-    let sticks = wiresort_policy::checkpoint::load_meta(&da).expect("checkpoint").obs_layout.sticks();
+    let sticks = wiresort_policy::checkpoint::load_meta(&da).expect("checkpoint").obs_layout.objects();
     let lay = ObsLayout::new(sticks);
     let mut p = load_policy(&da, tch::Device::Cpu, &lay).unwrap();
     let mut env = WireSortEnv::new(EnvConfig::for_sticks(sticks)).unwrap();

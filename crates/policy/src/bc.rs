@@ -363,7 +363,7 @@ pub fn train_bc_on(
     };
     let mut groups = Vec::with_capacity(files.len());
     for ((file, (xt, yt, xv, yv)), (train, valid)) in files.iter().zip(&splits).zip(&demos) {
-        let n = file.meta().obs_layout.sticks();
+        let n = file.meta().obs_layout.objects();
         let norm = if cfg.mlp.object_set {
             meta.input_norm.for_objects(blocks.start, n)
         } else {

@@ -62,7 +62,7 @@ impl PhaseDetector {
         let meta: DetectorMeta = load_json(&dir.join(DETECTOR_META))?;
         let mut vs = nn::VarStore::new(device);
         let net = crate::fit::init_locked(|| {
-            PhaseNet::new(&vs.root(), meta.obs_layout.dim(), meta.obs_layout.sticks(), &meta.model)
+            PhaseNet::new(&vs.root(), meta.obs_layout.dim(), meta.obs_layout.objects(), &meta.model)
         });
         load_weights(&mut vs, dir)?;
         let stream = net.stream();
@@ -80,7 +80,7 @@ impl PhaseDetector {
             return Err(PolicyError::ObsLayout {
                 path: self.dir.clone(),
                 expected: self.meta.obs_layout.dim(),
-                sticks: self.meta.obs_layout.sticks(),
+                sticks: self.meta.obs_layout.objects(),
                 got: layout.dim(),
             });
         }
@@ -98,7 +98,7 @@ impl PhaseDetector {
             return Err(PolicyError::ObsLayout {
                 path: self.dir.clone(),
                 expected: self.meta.obs_layout.dim(),
-                sticks: self.meta.obs_layout.sticks(),
+                sticks: self.meta.obs_layout.objects(),
                 got: obs.len(),
             });
         }
@@ -111,8 +111,8 @@ impl PhaseDetector {
     }
 
     /// Number of objects.
-    pub fn sticks(&self) -> usize {
-        self.net.sticks()
+    pub fn objects(&self) -> usize {
+        self.net.objects()
     }
 }
 
@@ -249,10 +249,10 @@ impl PhaseSource {
     }
 
     /// Number of objects.
-    pub fn sticks(&self) -> usize {
+    pub fn objects(&self) -> usize {
         match self {
-            PhaseSource::Tracker(t) | PhaseSource::Hybrid(t, _) => t.sticks(),
-            PhaseSource::Learned(d) => d.sticks(),
+            PhaseSource::Tracker(t) | PhaseSource::Hybrid(t, _) => t.objects(),
+            PhaseSource::Learned(d) => d.objects(),
         }
     }
 }

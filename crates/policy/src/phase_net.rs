@@ -137,7 +137,7 @@ impl PhaseNet {
     }
 
     /// Number of objects.
-    pub fn sticks(&self) -> usize {
+    pub fn objects(&self) -> usize {
         self.sticks
     }
 

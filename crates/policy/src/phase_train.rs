@@ -217,7 +217,7 @@ pub fn train_phase(
     let (valid, _) = EpisodeBatch::load(&f, &valid_names, Some(&norm), device)?;
     let (vs, net) = cfg.train.seeded_init(|| {
         let vs = nn::VarStore::new(device);
-        let net = PhaseNet::new(&vs.root(), m.obs_layout.dim(), m.obs_layout.sticks(), &cfg.model);
+        let net = PhaseNet::new(&vs.root(), m.obs_layout.dim(), m.obs_layout.objects(), &cfg.model);
         (vs, net)
     });
     let meta = DetectorMeta {

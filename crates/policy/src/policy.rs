@@ -62,7 +62,7 @@ impl InputPipeline {
 
     /// Network input dimension D'.
     pub fn input_dim(&self) -> usize {
-        self.meta.condition.input_dim(self.meta.obs_layout.dim(), self.meta.obs_layout.sticks())
+        self.meta.condition.input_dim(self.meta.obs_layout.dim(), self.meta.obs_layout.objects())
     }
 
     /// A fresh phase tracker for the task the policy was trained on (its object geometry
@@ -125,7 +125,7 @@ impl InputPipeline {
         PolicyError::ObsLayout {
             path: self.dir.clone(),
             expected: self.meta.obs_layout.dim(),
-            sticks: self.meta.obs_layout.sticks(),
+            sticks: self.meta.obs_layout.objects(),
             got,
         }
     }
@@ -171,7 +171,7 @@ impl InputPipeline {
         let mut x = obs.to_vec();
         if let Some(t) = self.phase.as_mut() {
             let (phase, active) = t.update(obs)?;
-            x.extend(context_one_hot(phase, active, t.sticks()));
+            x.extend(context_one_hot(phase, active, t.objects()));
         }
         self.meta.input_norm.normalize(&mut x);
         Ok(x)

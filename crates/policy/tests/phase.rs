@@ -61,7 +61,7 @@ fn detectors_learn_the_labels_reproducibly_and_plug_into_a_policy() {
         assert!(acc > 0.8, "{arch:?}: streamed accuracy {acc} on its training demos");
         let meta = PhaseDetector::load(&run, Device::Cpu).unwrap().meta().clone();
         assert!(meta.valid_accuracy > 0.5, "{arch:?}: {}", meta.valid_accuracy);
-        assert_eq!(meta.obs_layout.sticks(), 2);
+        assert_eq!(meta.obs_layout.objects(), 2);
     }
     // Same seed and config: the same weights, bit for bit.
     let again = d.join("again");

@@ -43,8 +43,8 @@ pub fn action_from(a: &PyReadonlyArrayDyn<'_, f32>) -> PyResult<Action> {
 fn put_step_info(info: &Bound<'_, PyDict>, i: &StepInfo) -> PyResult<()> {
     info.set_item("step", i.step)?;
     info.set_item("placed", i.placed.clone())?;
-    info.set_item("pos_errors", i.stick_errors.iter().map(|e| e.pos).collect::<Vec<_>>())?;
-    info.set_item("yaw_errors", i.stick_errors.iter().map(|e| e.yaw).collect::<Vec<_>>())?;
+    info.set_item("pos_errors", i.placement_errors.iter().map(|e| e.pos).collect::<Vec<_>>())?;
+    info.set_item("yaw_errors", i.placement_errors.iter().map(|e| e.yaw).collect::<Vec<_>>())?;
     info.set_item("taut", i.taut.clone())?;
     info.set_item("divergence", i.divergence.clone())?;
     Ok(())
@@ -282,8 +282,8 @@ impl VecEnv {
                 None => obs.extend_from_slice(&s.step.obs),
             }
             placed.extend_from_slice(&s.step.info.placed);
-            pos.extend(s.step.info.stick_errors.iter().map(|e| e.pos));
-            yaw.extend(s.step.info.stick_errors.iter().map(|e| e.yaw));
+            pos.extend(s.step.info.placement_errors.iter().map(|e| e.pos));
+            yaw.extend(s.step.info.placement_errors.iter().map(|e| e.yaw));
         }
         let col = |f: fn(&wiresort_env::VecStep) -> bool| steps.iter().map(f).collect::<Vec<bool>>();
         Ok((

@@ -167,7 +167,7 @@ impl RlPolicy {
                 message: format!(
                     "expects observations of {} values ({} sticks), the task gives {}",
                     meta.obs_layout.dim(),
-                    meta.obs_layout.sticks(),
+                    meta.obs_layout.objects(),
                     layout.dim()
                 ),
             });
