@@ -179,7 +179,7 @@ pub struct TrainReport {
     pub steps: usize,
     /// Epochs finished (over all sessions).
     pub epochs: usize,
-    /// Wall-clock seconds of this session.
+    /// Wall-clock seconds since this process started (or resumed) the run.
     pub wall_seconds: f64,
 }
 

@@ -72,7 +72,7 @@ impl RunDir<'_> {
         .with_context(|| format!("training on {} into {}", self.dataset.display(), self.out.display()))?;
         bar.finish();
         println!(
-            "trained {} epochs ({} steps, {:.1} s this session on {device:?}); best epoch {} (valid loss {:.5}); epoch {} saved in {}",
+            "trained {} epochs ({} steps, {:.1} s since this start, on {device:?}); best epoch {} (valid loss {:.5}); epoch {} saved in {}",
             report.epochs,
             report.steps,
             report.wall_seconds,
