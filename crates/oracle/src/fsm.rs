@@ -16,6 +16,7 @@ use crate::config::OracleConfig;
 use crate::grasp_point::{GraspChoice, axis, body_point, choose_grasp, grasp_pose};
 use crate::phase::Phase;
 use crate::view::TaskView;
+use wiresort_env::TaskKind;
 use wiresort_env::cable_layout::GRASP_FROM_TIP;
 
 /// How the machine picks the next stick.
@@ -255,7 +256,7 @@ impl PhaseMachine {
         let along = (d[0] * a[0] + d[1] * a[1]).abs();
         let across = (d[0] * a[1] - d[1] * a[0]).abs();
         // A wire's grasp point has no extent, but its grasp may slide along the end segment.
-        let reach = if g.half_length > 0.0 { g.half_length } else { c.grasp_slide };
+        let reach = if g.task == TaskKind::Sticks { g.half_length } else { c.grasp_slide };
         along <= reach + 0.01
             && across < 0.01
             && (e[2] - (st.pos[2] + c.grasp_height)).abs() < 0.015

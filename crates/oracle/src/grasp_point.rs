@@ -7,6 +7,7 @@
 //! failure at N = 3 with the study's centre grasp). Sliding the grasp a few centimetres along the
 //! stick clears the neighbour in most of those layouts.
 
+use wiresort_env::TaskKind;
 use wiresort_env::cable_layout::GRASP_FROM_TIP;
 use wiresort_sim::cable_scene::{TOOTH_BACK, TOOTH_HALF_LENGTH, TOOTH_HALF_WIDTH, teeth_middles};
 use wiresort_sim::mjcf::ROBOT_BASE;
@@ -160,7 +161,7 @@ pub fn choose_grasp(v: &TaskView, s: usize, slide: f64, openings: &[f64]) -> Gra
     if slide <= 0.0 || v.objects.len() < 2 {
         return centre;
     }
-    if v.geometry.half_length <= 0.0 {
+    if v.geometry.task == TaskKind::Cables {
         return choose_wire_grasp(v, s, slide, openings);
     }
     let steps = (slide / STEP).round().max(1.0) as i32;
@@ -274,7 +275,7 @@ pub fn body_point(body: &[[f64; 3]], arc: f64) -> Option<([f64; 3], f64)> {
 pub fn grasp_pose(v: &TaskView, s: usize, u: f64) -> ([f64; 3], f64) {
     let line = (point_on(v, s, u), v.objects[s].yaw);
     let body = match v.bodies.get(s) {
-        Some(b) if b.len() >= 2 && v.geometry.half_length <= 0.0 => b,
+        Some(b) if b.len() >= 2 && v.geometry.task == TaskKind::Cables => b,
         _ => return line,
     };
     // `axis` may point either way along the end: the offset towards the tip.
@@ -309,6 +310,7 @@ mod tests {
             goals: vec![[0.0; 3]; sticks.len()],
             goal_yaws: vec![0.0; sticks.len()],
             geometry: ObjectGeometry {
+                task: TaskKind::Sticks,
                 resting_z: 0.8,
                 diameter: 0.015,
                 half_length: 0.0925,

@@ -21,6 +21,8 @@ pub struct ObjectView {
 /// What kind of object the machine handles: its size, symmetry and success tolerances.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ObjectGeometry {
+    /// The task the objects belong to: what the expert asks when sticks and wires differ.
+    pub task: TaskKind,
     /// Height of the object's axis when it rests on the table (m).
     pub resting_z: f64,
     /// Diameter the fingers close on (m).
@@ -47,6 +49,7 @@ impl ObjectGeometry {
         let (pos_tol, yaw_tol) = config.tolerances();
         match config.task {
             TaskKind::Sticks => Self {
+                task: TaskKind::Sticks,
                 resting_z: TABLE_TOP_Z + STICK_RADIUS,
                 diameter: 2.0 * STICK_RADIUS,
                 half_length: STICK_LENGTH / 2.0 - STICK_RADIUS,
@@ -58,6 +61,7 @@ impl ObjectGeometry {
             TaskKind::Cables => {
                 let r = config.cable_task().material.radius;
                 Self {
+                    task: TaskKind::Cables,
                     resting_z: TABLE_TOP_Z + r,
                     diameter: 2.0 * r,
                     half_length: 0.0,
@@ -117,7 +121,7 @@ pub struct TaskView {
 impl TaskView {
     /// From privileged simulator state of objects shaped as `geometry`.
     pub fn from_privileged(p: &PrivilegedState, geometry: ObjectGeometry) -> Self {
-        let (sticks, goals): (Vec<_>, Vec<_>) = if p.wires.is_empty() {
+        let (sticks, goals): (Vec<_>, Vec<_>) = if geometry.task == TaskKind::Sticks {
             (
                 p.sticks.iter().map(|s| ObjectView { pos: s.pos, yaw: heading_of_x_axis(&s.quat) }).collect(),
                 p.goals.iter().map(|g| (g.pos, p.goal_yaw)).collect(),
