@@ -373,6 +373,7 @@ mod tests {
         let wire = |short: f64, yaw: f64| {
             let mut v = view(&[([-short * yaw.cos(), -short * yaw.sin()], yaw), ([0.0, 0.3], 0.0)]);
             v.geometry.half_length = 0.0;
+            v.geometry.task = TaskKind::Cables;
             v.geometry.diameter = 0.0016;
             v.geometry.solid_teeth = true;
             v.goals = vec![[0.0, 0.0, 0.8], [0.0, 0.3, 0.8]];
@@ -441,6 +442,7 @@ mod tests {
         body.extend([joint, tip]);
         let mut v = view(&[(grasp, end_yaw), ([0.0, 0.3], 0.0)]);
         v.geometry.half_length = 0.0;
+        v.geometry.task = TaskKind::Cables;
         v.geometry.diameter = 0.0028;
         v.geometry.solid_teeth = true;
         v.goals = vec![[0.0, 0.0, 0.8], [0.0, 0.3, 0.8]];
@@ -477,6 +479,7 @@ mod tests {
         let yaw = FRAC_PI_2 - 0.6;
         let mut v = view(&[([-0.03, 0.025], yaw), ([0.0, 0.3], 0.0), ([0.0, -0.3], 0.0)]);
         v.geometry.half_length = 0.0;
+        v.geometry.task = TaskKind::Cables;
         v.geometry.diameter = 0.0016;
         v.geometry.solid_teeth = true;
         v.goals = vec![[0.0, 0.0, 0.8], [0.0, 0.05, 0.8], [0.0, -0.05, 0.8]];
