@@ -400,9 +400,10 @@ impl Trainer {
     /// The records that are due: the logging window's statistics every `log_every` env steps, and
     /// every `eval_every` steps an evaluation of the policy as saved now.
     fn log_and_eval(&mut self) -> Result<Vec<Record>, RlError> {
-        let (cfg, p) = (&self.cfg, &mut self.p);
+        let cfg = &self.cfg;
         let mut records = Vec::new();
-        if p.env_steps >= p.next_log {
+        if self.p.env_steps >= self.p.next_log {
+            let p = &mut self.p;
             let wall = self.window_start.elapsed().as_secs_f64();
             p.wall_s += wall;
             records.push(Record::Train(p.window.record(p.env_steps, p.episodes, wall, p.wall_s)));
@@ -410,9 +411,8 @@ impl Trainer {
             p.next_log += cfg.log_every;
             self.window_start = Instant::now();
         }
-        if p.env_steps >= p.next_eval {
-            let m = RlPolicyMeta { env_steps: p.env_steps, ..self.meta.clone() };
-            save_policy(&self.out, &m, &self.agent.actor.vs, &self.agent.critic.vs)?;
+        if self.p.env_steps >= self.p.next_eval {
+            self.save_policy()?;
             let e = evaluate_run(
                 &self.out,
                 &self.env_cfg,
@@ -420,10 +420,10 @@ impl Trainer {
                 derive_seed(cfg.seed, "periodic_eval", &[]),
                 cfg.threads,
             )?;
-            let rec = EvalRecord { env_steps: p.env_steps, ..e };
+            let rec = EvalRecord { env_steps: self.p.env_steps, ..e };
             self.last_eval = Some(rec.clone());
             records.push(Record::Eval(rec));
-            p.next_eval += cfg.eval_every;
+            self.p.next_eval += cfg.eval_every;
             tch::set_num_threads(cfg.threads as i32);
         }
         Ok(records)
