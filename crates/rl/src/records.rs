@@ -67,7 +67,7 @@ pub struct TrainRecord {
     pub actor_updates: u64,
     /// Env steps per second of wall time over the window.
     pub steps_per_s: f64,
-    /// Wall-clock seconds of training so far (over all sessions of a resumed run).
+    /// Wall-clock seconds of training so far (over every start of a resumed run).
     pub wall_s: f64,
 }
 
