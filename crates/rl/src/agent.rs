@@ -67,18 +67,27 @@ impl Net {
         device: Device,
         members: usize,
         input: usize,
-        cfg: &RlConfig,
+        hidden: &[usize],
         output: usize,
         head: Option<f64>,
+        cfg: &RlConfig,
     ) -> Self {
         let vs = nn::VarStore::new(device);
-        let net = EnsembleMlp::new(&vs.root(), members, input, &cfg.hidden, output, head, cfg.precision);
+        let net = EnsembleMlp::new(&vs.root(), members, input, hidden, output, head, cfg.precision);
         Self { vs, net }
     }
 
     /// A copy with the same weights.
-    fn copy(&self, device: Device, members: usize, input: usize, cfg: &RlConfig, output: usize) -> Self {
-        let mut n = Self::new(device, members, input, cfg, output, None);
+    fn copy(
+        &self,
+        device: Device,
+        members: usize,
+        input: usize,
+        hidden: &[usize],
+        output: usize,
+        cfg: &RlConfig,
+    ) -> Self {
+        let mut n = Self::new(device, members, input, hidden, output, None, cfg);
         n.vs.copy(&self.vs).expect("same layout");
         n
     }
@@ -131,6 +140,10 @@ struct ActorLoss {
 #[derive(Debug)]
 pub struct Agent {
     cfg: RlConfig,
+    /// The residual scale α now (`RlConfig::alpha_at`).
+    alpha: f64,
+    /// The exploration std now (`RlConfig::explore_std_at`).
+    explore_std: f64,
     device: Device,
     obs_dim: usize,
     /// The actor (1 member).
@@ -157,10 +170,11 @@ impl Agent {
             Algo::ResidualTd3 => (7, Some(1e-3)),
             Algo::Sac => (14, None),
         };
-        let actor = Net::new(device, 1, input, cfg, out, head);
-        let critic = Net::new(device, cfg.critics, input, cfg, 1, None);
-        let actor_target = actor.copy(device, 1, input, cfg, out);
-        let critic_target = critic.copy(device, cfg.critics, input, cfg, 1);
+        let (actor_w, critic_w) = (&cfg.hidden, cfg.critic_widths());
+        let actor = Net::new(device, 1, input, actor_w, out, head, cfg);
+        let critic = Net::new(device, cfg.critics, input, critic_w, 1, None, cfg);
+        let actor_target = actor.copy(device, 1, input, actor_w, out, cfg);
+        let critic_target = critic.copy(device, cfg.critics, input, critic_w, 1, cfg);
         let log_temp = (cfg.algo == Algo::Sac).then(|| {
             let vs = nn::VarStore::new(device);
             let t =
@@ -171,6 +185,8 @@ impl Agent {
         let (actor_opt, critic_opt) = (opt(&actor.vs), opt(&critic.vs));
         Self {
             cfg: cfg.clone(),
+            alpha: cfg.alpha_at(0),
+            explore_std: cfg.explore_std_at(0),
             device,
             obs_dim,
             actor,
@@ -188,6 +204,17 @@ impl Agent {
         self.device
     }
 
+    /// Moves α and the exploration std to their scheduled values after `env_steps` env steps.
+    pub fn at_step(&mut self, env_steps: u64) {
+        self.alpha = self.cfg.alpha_at(env_steps);
+        self.explore_std = self.cfg.explore_std_at(env_steps);
+    }
+
+    /// The residual scale α now.
+    pub fn alpha(&self) -> f64 {
+        self.alpha
+    }
+
     fn temperature(&self) -> f64 {
         self.log_temp.as_ref().map_or(0.0, |(_, t, _)| t.double_value(&[0]).exp())
     }
@@ -199,11 +226,11 @@ impl Agent {
 
     /// The executed action clip(base + α·residual) (B, 7).
     fn combine(&self, base: &Tensor, residual: &Tensor) -> Tensor {
-        (base + residual * self.cfg.alpha).clamp(-1.0, 1.0)
+        (base + residual * self.alpha).clamp(-1.0, 1.0)
     }
 
     /// Residual for acting at obs (B, D), base (B, 7): TD3 adds Gaussian exploration noise
-    /// (std `explore_std`) when `explore`; SAC samples when `explore`, else takes the mean.
+    /// (std: the scheduled `explore_std`) when `explore`; SAC samples when `explore`, else takes the mean.
     pub fn act(&self, obs: &Tensor, base: &Tensor, explore: bool, rng: &mut Rng) -> Tensor {
         tch::no_grad(|| {
             let x = Tensor::cat(&[obs, base], 1);
@@ -211,7 +238,7 @@ impl Agent {
             match (self.cfg.algo, explore) {
                 (Algo::ResidualTd3, true) => {
                     let r = actor_mean(&self.actor.net, Algo::ResidualTd3, &x, false);
-                    (r + self.normal(rng, rows) * self.cfg.explore_std).clamp(-1.0, 1.0)
+                    (r + self.normal(rng, rows) * self.explore_std).clamp(-1.0, 1.0)
                 }
                 (Algo::Sac, true) => sac_sample(&self.actor.net, &x, &self.normal(rng, rows)).0,
                 (algo, false) => actor_mean(&self.actor.net, algo, &x, false),
@@ -334,7 +361,7 @@ impl Agent {
         ActorStats {
             loss: loss.double_value(&[]),
             advantage,
-            residual_l1: (residual.abs() * self.cfg.alpha).mean(Kind::Float).double_value(&[]),
+            residual_l1: (residual.abs() * self.alpha).mean(Kind::Float).double_value(&[]),
             temperature: temp,
         }
     }

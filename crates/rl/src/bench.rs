@@ -100,7 +100,7 @@ pub fn bench_updates(cfg: &RlConfig, obs_dim: usize, steps: usize) -> UpdateBenc
         agent.update_actor(&batch, &mut rng);
     });
     let mut dims = vec![obs_dim + 7];
-    dims.extend(&cfg.hidden);
+    dims.extend(cfg.critic_widths());
     let fc = |out: usize| {
         let mut d = dims.clone();
         d.push(out);
@@ -112,7 +112,7 @@ pub fn bench_updates(cfg: &RlConfig, obs_dim: usize, steps: usize) -> UpdateBenc
     let per_actor = 1.0 / cfg.actor_every as f64;
     let f_adv = mlp_flops(cfg.critics, b.min(crate::agent::ADVANTAGE_ROWS), &fc(1));
     // The first layer's input gradient for the observation columns, which the actor update skips.
-    let f_obs_grad = mlp_flops(cfg.critics, b, &[obs_dim, cfg.hidden[0]]);
+    let f_obs_grad = mlp_flops(cfg.critics, b, &[obs_dim, cfg.critic_widths()[0]]);
     let step_gflop = (cfg.critic_updates as f64
         * ((3.0 + cfg.target_subset as f64 / cfg.critics as f64) * f_c + f_a)
         + per_actor * (3.0 * f_a + 2.0 * f_c - f_obs_grad + f_adv))
@@ -138,10 +138,10 @@ pub fn bench_ensemble_layout(cfg: &RlConfig, obs_dim: usize, steps: usize) -> La
     let vs = tch::nn::VarStore::new(Device::Cpu);
     let input = obs_dim + 7;
     let x = Tensor::randn([cfg.batch_size as i64, input as i64], (Kind::Float, Device::Cpu));
-    let batched = EnsembleMlp::new(&vs.root(), cfg.critics, input, &cfg.hidden, 1, None, cfg.precision);
+    let batched = EnsembleMlp::new(&vs.root(), cfg.critics, input, cfg.critic_widths(), 1, None, cfg.precision);
     let separate: Vec<EnsembleMlp> = (0..cfg.critics)
         .map(|i| {
-            EnsembleMlp::new(&(vs.root() / format!("s{i}")), 1, input, &cfg.hidden, 1, None, cfg.precision)
+            EnsembleMlp::new(&(vs.root() / format!("s{i}")), 1, input, cfg.critic_widths(), 1, None, cfg.precision)
         })
         .collect();
     let a = median_ms(steps, &mut || batched.forward(&x).sum(Kind::Float).backward());

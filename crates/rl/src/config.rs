@@ -51,16 +51,60 @@ impl Precision {
     }
 }
 
+/// How a trained quantity (the residual scale α, the exploration std) moves during training.
+/// The field it belongs to holds the final value; the schedule says where it starts.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case", deny_unknown_fields, tag = "kind")]
+pub enum Schedule {
+    /// The field's value from the first step (the study's and every earlier run's choice).
+    #[default]
+    Constant,
+    /// `from` until the critic-only warm-up ends, then linearly to the field's value over
+    /// `steps` env steps, and the field's value after that (Policy Decorator's progressive
+    /// schedule when `from` is below the final value: the residual may grow only as the critic
+    /// learns; above it, a decaying exploration).
+    Linear {
+        /// Start value.
+        from: f64,
+        /// Env steps of the ramp (after `warmup_steps`).
+        steps: u64,
+    },
+}
+
+impl Schedule {
+    /// The value at `env_steps` for the final value `to` and critic-only warm-up `warmup`.
+    pub fn at(&self, to: f64, warmup: u64, env_steps: u64) -> f64 {
+        match *self {
+            Self::Constant => to,
+            Self::Linear { from, steps } => {
+                let t = env_steps.saturating_sub(warmup) as f64 / steps.max(1) as f64;
+                from + (to - from) * t.min(1.0)
+            }
+        }
+    }
+
+    fn is_constant(&self) -> bool {
+        *self == Self::Constant
+    }
+}
+
 /// Residual TD3 / SAC hyper-parameters (missing JSON fields take the [`RlConfig::cpu`] values).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RlConfig {
     /// Algorithm.
     pub algo: Algo,
-    /// Residual scale α (TD3; SAC uses 1 with a zero base).
+    /// Residual scale α (TD3; SAC uses 1 with a zero base); the final value of `alpha_schedule`.
     pub alpha: f64,
-    /// Hidden widths of actor and critics (each layer Linear → LayerNorm → ReLU).
+    /// How α moves during training (constant: `alpha` throughout).
+    #[serde(skip_serializing_if = "Schedule::is_constant")]
+    pub alpha_schedule: Schedule,
+    /// Hidden widths of the actor, and of the critics unless `critic_hidden` is given (each layer
+    /// Linear → LayerNorm → ReLU).
     pub hidden: Vec<usize>,
+    /// Hidden widths of the critics (empty: `hidden`); ResFiT's critics are 1024 wide.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub critic_hidden: Vec<usize>,
     /// Critic ensemble size.
     pub critics: usize,
     /// Bellman targets use the minimum of this many randomly chosen target critics.
@@ -89,8 +133,12 @@ pub struct RlConfig {
     pub buffer_capacity: usize,
     /// Online transitions needed before updates start.
     pub learning_starts: u64,
-    /// TD3 exploration noise (std, in residual units before α).
+    /// TD3 exploration noise (std, in residual units before α); the final value of
+    /// `explore_schedule`.
     pub explore_std: f64,
+    /// How the exploration std moves during training (constant: `explore_std` throughout).
+    #[serde(skip_serializing_if = "Schedule::is_constant")]
+    pub explore_schedule: Schedule,
     /// TD3 target-policy smoothing noise (std, residual units) ...
     pub target_noise: f64,
     /// ... clipped to ± this.
@@ -139,7 +187,9 @@ impl RlConfig {
         Self {
             algo: Algo::ResidualTd3,
             alpha: 0.2,
+            alpha_schedule: Schedule::Constant,
             hidden: vec![512, 512],
+            critic_hidden: Vec::new(),
             critics: 4,
             target_subset: 2,
             n_step: 3,
@@ -155,6 +205,7 @@ impl RlConfig {
             buffer_capacity: 200_000,
             learning_starts: 1_000,
             explore_std: 0.1,
+            explore_schedule: Schedule::Constant,
             target_noise: 0.2,
             target_noise_clip: 0.5,
             residual_penalty: 0.0,
@@ -207,6 +258,21 @@ impl RlConfig {
         }
     }
 
+    /// Hidden widths of the critics.
+    pub fn critic_widths(&self) -> &[usize] {
+        if self.critic_hidden.is_empty() { &self.hidden } else { &self.critic_hidden }
+    }
+
+    /// The residual scale α after `env_steps` env steps.
+    pub fn alpha_at(&self, env_steps: u64) -> f64 {
+        self.alpha_schedule.at(self.alpha, self.warmup_steps, env_steps)
+    }
+
+    /// The TD3 exploration std after `env_steps` env steps.
+    pub fn explore_std_at(&self, env_steps: u64) -> f64 {
+        self.explore_schedule.at(self.explore_std, self.warmup_steps, env_steps)
+    }
+
     /// Checks ranges; the error names the field.
     pub fn validate(&self) -> Result<(), RlError> {
         let bad = |f: &str, m: &str| Err(RlError::Config(format!("`{f}` {m}")));
@@ -215,6 +281,16 @@ impl RlConfig {
         }
         if self.hidden.is_empty() || self.hidden.contains(&0) {
             return bad("hidden", "needs at least one non-zero width");
+        }
+        if self.critic_hidden.contains(&0) {
+            return bad("critic_hidden", "widths must be non-zero (empty: `hidden`)");
+        }
+        for (field, s) in [("alpha_schedule", &self.alpha_schedule), ("explore_schedule", &self.explore_schedule)] {
+            if let Schedule::Linear { from, steps } = *s {
+                if !(from >= 0.0 && from.is_finite()) || steps == 0 {
+                    return bad(field, "needs `from` ≥ 0 and `steps` ≥ 1");
+                }
+            }
         }
         if self.critics == 0 || self.target_subset == 0 || self.target_subset > self.critics {
             return bad("target_subset", "must be in 1..=critics (and critics ≥ 1)");
@@ -240,8 +316,8 @@ impl RlConfig {
         if !(self.residual_penalty >= 0.0 && self.residual_penalty.is_finite()) {
             return bad("residual_penalty", "must be ≥ 0");
         }
-        if self.algo == Algo::Sac && self.alpha != 1.0 {
-            return bad("alpha", "is 1 for SAC (it learns the whole action)");
+        if self.algo == Algo::Sac && (self.alpha != 1.0 || !self.alpha_schedule.is_constant()) {
+            return bad("alpha", "is 1 for SAC (it learns the whole action), with a constant `alpha_schedule`");
         }
         Ok(())
     }
@@ -264,6 +340,41 @@ mod tests {
         assert!(e.contains("alhpa"), "{e}");
         let c = RlConfig { target_subset: 5, ..RlConfig::cpu() };
         assert!(c.validate().unwrap_err().to_string().contains("target_subset"));
+    }
+
+    #[test]
+    fn schedules_ramp_after_the_warm_up_and_old_configs_keep_their_text() {
+        let c = RlConfig {
+            alpha: 0.1,
+            alpha_schedule: Schedule::Linear { from: 0.0, steps: 1_000 },
+            warmup_steps: 500,
+            ..RlConfig::cpu()
+        };
+        c.validate().unwrap();
+        assert_eq!(c.alpha_at(0), 0.0);
+        assert_eq!(c.alpha_at(500), 0.0);
+        assert!((c.alpha_at(1_000) - 0.05).abs() < 1e-12);
+        assert_eq!(c.alpha_at(1_500), 0.1);
+        assert_eq!(c.alpha_at(9_999), 0.1);
+        assert_eq!(c.explore_std_at(0), c.explore_std);
+        let json = serde_json::to_string(&c).unwrap();
+        assert!(json.contains(r#""alpha_schedule":{"kind":"linear","from":0.0,"steps":1000}"#), "{json}");
+        // A constant schedule and the actor's widths are not written: the resolved config of a run
+        // made before these options existed reads and compares equal.
+        let plain = serde_json::to_value(RlConfig::cpu()).unwrap();
+        for key in ["alpha_schedule", "explore_schedule", "critic_hidden"] {
+            assert!(plain.get(key).is_none(), "{key} written");
+        }
+        assert_eq!(RlConfig::cpu().critic_widths(), &[256, 256]);
+        let wide = RlConfig { critic_hidden: vec![1024, 1024], ..RlConfig::cpu() };
+        assert_eq!(wide.critic_widths(), &[1024, 1024]);
+        let bad = RlConfig { explore_schedule: Schedule::Linear { from: 0.3, steps: 0 }, ..RlConfig::cpu() };
+        assert!(bad.validate().unwrap_err().to_string().contains("explore_schedule"));
+        let typo = r#"{"alpha_schedule": {"kind": "linear", "from": 0.0, "step": 10}}"#;
+        let e = serde_json::from_str::<RlConfig>(typo).unwrap_err().to_string();
+        assert!(e.contains("step"), "{e}");
+        let sac = RlConfig { alpha_schedule: Schedule::Linear { from: 0.0, steps: 10 }, ..RlConfig::sac() };
+        assert!(sac.validate().unwrap_err().to_string().contains("alpha"));
     }
 
     #[test]

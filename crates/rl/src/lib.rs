@@ -25,7 +25,7 @@ pub mod trace;
 pub mod train;
 mod workers;
 
-pub use config::{Algo, Precision, RlConfig};
+pub use config::{Algo, Precision, RlConfig, Schedule};
 pub use error::RlError;
 pub use evaluate::evaluate_dir;
 pub use policy::{RlPolicy, is_rl_run};

@@ -35,8 +35,11 @@ pub struct RlPolicyMeta {
     pub algo: Algo,
     /// Residual scale α.
     pub alpha: f64,
-    /// Hidden widths.
+    /// Hidden widths (the actor's, and the critics' unless `critic_hidden` is given).
     pub hidden: Vec<usize>,
+    /// The critics' hidden widths where they differ from `hidden` (absent: `hidden`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub critic_hidden: Vec<usize>,
     /// Critic ensemble size (`critic.safetensors`).
     pub critics: usize,
     /// Matmul precision.
@@ -111,7 +114,8 @@ pub fn build_actor(vs: &nn::Path, meta: &RlPolicyMeta) -> EnsembleMlp {
 
 /// The critic ensemble for `meta` under `vs`: (E, B, 1) from [obs, action] (B, D + 7).
 pub fn build_critic(vs: &nn::Path, meta: &RlPolicyMeta) -> EnsembleMlp {
-    EnsembleMlp::new(vs, meta.critics, meta.obs_layout.dim() + 7, &meta.hidden, 1, None, meta.precision)
+    let widths = if meta.critic_hidden.is_empty() { &meta.hidden } else { &meta.critic_hidden };
+    EnsembleMlp::new(vs, meta.critics, meta.obs_layout.dim() + 7, widths, 1, None, meta.precision)
 }
 
 /// Writes `meta`, the actor weights (`actor`) and the critic weights (`critic`) into `dir`

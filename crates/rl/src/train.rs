@@ -198,6 +198,7 @@ impl Trainer {
             algo: cfg.algo,
             alpha: cfg.alpha,
             hidden: cfg.hidden.clone(),
+            critic_hidden: cfg.critic_hidden.clone(),
             critics: cfg.critics,
             precision: cfg.precision,
             obs_norm: offline.obs_norm.clone(),
@@ -300,6 +301,8 @@ impl Trainer {
         }
         let o = Tensor::from_slice(&obs_n.concat()).view([m as i64, d as i64]).to_device(dev);
         let b = Tensor::from_slice(&base_n).view([m as i64, 7]).to_device(dev);
+        self.agent.at_step(self.p.env_steps);
+        let alpha = self.agent.alpha();
         let r_t = self.agent.act(&o, &b, true, &mut self.explore_rng).to_device(Device::Cpu);
         let mut r = vec![0f32; m * 7];
         r_t.view([-1]).f_copy_data(&mut r, m * 7)?;
@@ -309,8 +312,8 @@ impl Trainer {
         for (k, &i) in acting.iter().enumerate() {
             let r: [f32; 7] = r[k * 7..k * 7 + 7].try_into().expect("7 values");
             let (a_n, a_env) =
-                executed_action(&bases[i].expect("active"), &r, cfg.alpha, &self.action_norm, levels);
-            self.p.window.add_residual(&r, cfg.alpha);
+                executed_action(&bases[i].expect("active"), &r, alpha, &self.action_norm, levels);
+            self.p.window.add_residual(&r, alpha);
             actions[i] = Some(Action(a_env));
             executed.push(a_n);
         }
@@ -474,7 +477,7 @@ impl Trainer {
 
     /// Saves the actor and critic as the run's policy at the current env step.
     fn save_policy(&self) -> Result<(), RlError> {
-        let m = RlPolicyMeta { env_steps: self.p.env_steps, ..self.meta.clone() };
+        let m = RlPolicyMeta { env_steps: self.p.env_steps, alpha: self.cfg.alpha_at(self.p.env_steps), ..self.meta.clone() };
         save_policy(&self.out, &m, &self.agent.actor.vs, &self.agent.critic.vs)
     }
 

@@ -11,7 +11,7 @@ use wiresort_env::{Action, EnvConfig, ObsLayout, WireSortEnv};
 use wiresort_oracle::{OracleConfig, OrderMode};
 use wiresort_policy::{BcConfig, MlpConfig, Policy, TrainConfig, load_policy, train_bc};
 use wiresort_rl::train::{METRICS, STATE_JSON};
-use wiresort_rl::{Algo, Precision, Record, RlConfig, RlError, RlPolicy, RunSpec, train};
+use wiresort_rl::{Algo, Precision, Record, RlConfig, RlError, RlPolicy, RunSpec, Schedule, train};
 
 fn dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("wiresort-rl-{name}-{}", std::process::id()));
@@ -192,6 +192,39 @@ fn go_until(s: &RunSpec, steps: u64) -> wiresort_rl::RunSummary {
         _ => ControlFlow::Continue(()),
     })
     .unwrap()
+}
+
+#[test]
+fn the_residual_scale_ramps_after_the_warm_up_and_critics_may_be_wider() {
+    let d = dir("ramp");
+    let (data, base) = fixture(&d);
+    let out = d.join("run");
+    let cfg = RlConfig {
+        alpha_schedule: Schedule::Linear { from: 0.0, steps: 200 },
+        explore_schedule: Schedule::Linear { from: 0.5, steps: 200 },
+        critic_hidden: vec![48],
+        eval_every: 0,
+        ..tiny(Algo::ResidualTd3)
+    };
+    go(&spec(&data, Some(&base), &out, cfg.clone(), false)).unwrap();
+    let l1: Vec<(u64, f64)> = records(&out)
+        .iter()
+        .filter_map(|r| if let Record::Train(t) = r { Some((t.env_steps, t.residual_l1)) } else { None })
+        .collect();
+    // α is 0 through the 200-step warm-up (the base acts alone, bit for bit), then grows.
+    for &(step, v) in &l1 {
+        if step <= cfg.warmup_steps {
+            assert_eq!(v, 0.0, "step {step}: {l1:?}");
+        }
+    }
+    assert!(l1.last().unwrap().1 > 0.0, "{l1:?}");
+    let meta = wiresort_rl::policy::load_meta(&out).unwrap();
+    assert_eq!((meta.alpha, meta.critic_hidden.as_slice()), (cfg.alpha, &[48][..]));
+    // The critic file holds the wider critic and loads with the policy.
+    let critic = Tensor::read_safetensors(out.join("critic.safetensors")).unwrap();
+    assert!(critic.iter().any(|(_, t)| t.size().contains(&48)), "critic widths");
+    RlPolicy::load(&out, Device::Cpu, &ObsLayout::new(1)).unwrap();
+    std::fs::remove_dir_all(d).ok();
 }
 
 #[test]
