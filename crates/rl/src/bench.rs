@@ -138,10 +138,19 @@ pub fn bench_ensemble_layout(cfg: &RlConfig, obs_dim: usize, steps: usize) -> La
     let vs = tch::nn::VarStore::new(Device::Cpu);
     let input = obs_dim + 7;
     let x = Tensor::randn([cfg.batch_size as i64, input as i64], (Kind::Float, Device::Cpu));
-    let batched = EnsembleMlp::new(&vs.root(), cfg.critics, input, cfg.critic_widths(), 1, None, cfg.precision);
+    let batched =
+        EnsembleMlp::new(&vs.root(), cfg.critics, input, cfg.critic_widths(), 1, None, cfg.precision);
     let separate: Vec<EnsembleMlp> = (0..cfg.critics)
         .map(|i| {
-            EnsembleMlp::new(&(vs.root() / format!("s{i}")), 1, input, cfg.critic_widths(), 1, None, cfg.precision)
+            EnsembleMlp::new(
+                &(vs.root() / format!("s{i}")),
+                1,
+                input,
+                cfg.critic_widths(),
+                1,
+                None,
+                cfg.precision,
+            )
         })
         .collect();
     let a = median_ms(steps, &mut || batched.forward(&x).sum(Kind::Float).backward());

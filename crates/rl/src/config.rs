@@ -285,7 +285,9 @@ impl RlConfig {
         if self.critic_hidden.contains(&0) {
             return bad("critic_hidden", "widths must be non-zero (empty: `hidden`)");
         }
-        for (field, s) in [("alpha_schedule", &self.alpha_schedule), ("explore_schedule", &self.explore_schedule)] {
+        for (field, s) in
+            [("alpha_schedule", &self.alpha_schedule), ("explore_schedule", &self.explore_schedule)]
+        {
             if let Schedule::Linear { from, steps } = *s {
                 if !(from >= 0.0 && from.is_finite()) || steps == 0 {
                     return bad(field, "needs `from` ≥ 0 and `steps` ≥ 1");
@@ -317,7 +319,10 @@ impl RlConfig {
             return bad("residual_penalty", "must be ≥ 0");
         }
         if self.algo == Algo::Sac && (self.alpha != 1.0 || !self.alpha_schedule.is_constant()) {
-            return bad("alpha", "is 1 for SAC (it learns the whole action), with a constant `alpha_schedule`");
+            return bad(
+                "alpha",
+                "is 1 for SAC (it learns the whole action), with a constant `alpha_schedule`",
+            );
         }
         Ok(())
     }

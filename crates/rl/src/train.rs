@@ -477,7 +477,11 @@ impl Trainer {
 
     /// Saves the actor and critic as the run's policy at the current env step.
     fn save_policy(&self) -> Result<(), RlError> {
-        let m = RlPolicyMeta { env_steps: self.p.env_steps, alpha: self.cfg.alpha_at(self.p.env_steps), ..self.meta.clone() };
+        let m = RlPolicyMeta {
+            env_steps: self.p.env_steps,
+            alpha: self.cfg.alpha_at(self.p.env_steps),
+            ..self.meta.clone()
+        };
         save_policy(&self.out, &m, &self.agent.actor.vs, &self.agent.critic.vs)
     }
 
