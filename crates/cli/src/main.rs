@@ -58,6 +58,10 @@ enum Command {
     Report(commands::report::ReportArgs),
     /// Evaluate a trained policy (or the expert) on held-out seeds.
     Eval(commands::learn::EvalArgs),
+    /// Compare two policies evaluated on the same resets (e.g. a refined policy and its base):
+    /// success with 95 % Wilson intervals, the resets B fixes and breaks, the exact McNemar p,
+    /// and the failures by phase of each.
+    Compare(commands::report::CompareArgs),
     /// Make one checkpoint of several BC checkpoints of one dataset (e.g. training seeds) that
     /// executes their mean action: at 200 demos three N = 1 MLP-BC networks reach 77.5–83 %
     /// where each alone reaches 57–69 %.
@@ -268,6 +272,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Sweep(SweepCommand::Summary(a)) => commands::sweep::summary(&a),
         Command::Sweep(SweepCommand::Task(a)) => commands::sweep::task(&a),
         Command::Eval(a) => commands::learn::eval(&a),
+        Command::Compare(a) => commands::report::compare(&a),
         Command::Ensemble(a) => commands::learn::ensemble(&a),
         Command::Pipeline(a) => commands::pipeline::run(&a),
         Command::Report(a) => commands::report::run(&a),

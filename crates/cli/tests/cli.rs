@@ -12,6 +12,10 @@ fn stdout_json(out: &Output) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).expect("JSON on stdout")
 }
 
+fn r_path(p: &std::path::Path) -> &str {
+    p.to_str().expect("UTF-8 path")
+}
+
 fn temp_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("wiresort-cli-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
@@ -156,6 +160,7 @@ fn help_explains_every_subcommand() {
         (&["dataset", "--help"][..], "phase-accuracy"),
         (&["train", "phase", "--help"][..], "--arch"),
         (&["eval", "--help"][..], "--phase-audit"),
+        (&["compare", "--help"][..], "McNemar"),
         (&["bench", "--help"][..], "train"),
         (&["train", "residual", "--help"][..], "--offline-frac"),
         (&["train", "sac", "--help"][..], "--preset"),
@@ -307,6 +312,36 @@ fn train_bc_and_dpfm_then_eval_smoke() {
         assert_eq!(v["episodes"], 2);
         assert_eq!(v, stdout_json(&wiresort(&eval)), "same seed, same numbers");
     }
+    // The two policies on the same resets, compared pair by pair.
+    let files: Vec<String> = [r_path(&run), r_path(&dpfm_run)]
+        .iter()
+        .enumerate()
+        .map(|(i, ck)| {
+            let f = dir.join(format!("eval_{i}.json")).to_str().unwrap().to_string();
+            let o = wiresort(&["eval", "--checkpoint", ck, "--episodes", "2", "--out", &f]);
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            f
+        })
+        .collect();
+    let cmp_json = dir.join("cmp.json");
+    let o = wiresort(&[
+        "compare",
+        "--a",
+        &files[0],
+        "--b",
+        &files[1],
+        "--a-name",
+        "mlp",
+        "--json",
+        cmp_json.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let table = String::from_utf8_lossy(&o.stdout);
+    assert!(table.contains("| episodes | mlp | B |") && table.contains("| 2 (seed 1000) |"), "{table}");
+    let rows: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&cmp_json).unwrap()).unwrap();
+    assert_eq!(rows[0]["episodes"], 2);
+    let o = wiresort(&["compare", "--a", &files[0], "--b", &files[1], "--b", &files[0]]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("one B file per A file"));
     // `train bc` keeps its last epoch by default, `train dpfm` its best validation epoch.
     let config = |d: &std::path::Path| std::fs::read_to_string(d.join("config.json")).unwrap();
     assert!(config(&run).contains("\"keep\": \"last\"") && !config(&dpfm_run).contains("keep"));

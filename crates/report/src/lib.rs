@@ -4,6 +4,7 @@
 //! `trace.jsonl`, `summary.json`, `pipeline.json`, `collect/demos.h5`), so a report can be
 //! regenerated at any time without re-running anything.
 
+pub mod compare;
 pub mod plot;
 pub mod stats;
 

@@ -44,3 +44,51 @@ pub fn run(a: &ReportArgs) -> Result<()> {
     println!("wrote {}", md.display());
     Ok(())
 }
+
+/// Arguments of `compare`.
+#[derive(Args, Debug)]
+pub struct CompareArgs {
+    /// Evaluation JSON of policy A (e.g. the base), once per evaluation seed
+    /// (`wiresort eval … --out FILE`).
+    #[arg(long = "a", value_name = "EVAL_JSON", required = true)]
+    a: Vec<PathBuf>,
+    /// Evaluation JSON of policy B (e.g. the refined policy) on the same resets, in the order of
+    /// the A files.
+    #[arg(long = "b", value_name = "EVAL_JSON", required = true)]
+    b: Vec<PathBuf>,
+    /// Name of policy A in the table.
+    #[arg(long, default_value = "A")]
+    a_name: String,
+    /// Name of policy B in the table.
+    #[arg(long, default_value = "B")]
+    b_name: String,
+    /// Also write the comparison as JSON (one object per row; written atomically).
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+}
+
+/// `wiresort compare --a A.json --b B.json`: one row per pair of files, and a pooled row when
+/// there are several.
+pub fn compare(a: &CompareArgs) -> Result<()> {
+    use wiresort_report::compare::{compare, markdown};
+    let seed_of = |p: &Path| -> String {
+        std::fs::read_to_string(p)
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .and_then(|v| v["seed"].as_u64())
+            .map_or_else(|| p.display().to_string(), |s| format!("seed {s}"))
+    };
+    let mut rows = Vec::new();
+    for (fa, fb) in a.a.iter().zip(&a.b) {
+        rows.push(compare(&seed_of(fa), std::slice::from_ref(fa), std::slice::from_ref(fb))?);
+    }
+    if a.a.len() != a.b.len() || a.a.len() > 1 {
+        rows.push(compare("pooled", &a.a, &a.b)?);
+    }
+    print!("{}", markdown(&rows, &a.a_name, &a.b_name));
+    if let Some(out) = &a.json {
+        wiresort_io::atomic_write(out, serde_json::to_string_pretty(&rows)?.as_bytes())?;
+        println!("wrote {}", out.display());
+    }
+    Ok(())
+}
