@@ -288,10 +288,10 @@ impl RlConfig {
         for (field, s) in
             [("alpha_schedule", &self.alpha_schedule), ("explore_schedule", &self.explore_schedule)]
         {
-            if let Schedule::Linear { from, steps } = *s {
-                if !(from >= 0.0 && from.is_finite()) || steps == 0 {
-                    return bad(field, "needs `from` ≥ 0 and `steps` ≥ 1");
-                }
+            if let Schedule::Linear { from, steps } = *s
+                && (!(from >= 0.0 && from.is_finite()) || steps == 0)
+            {
+                return bad(field, "needs `from` ≥ 0 and `steps` ≥ 1");
             }
         }
         if self.critics == 0 || self.target_subset == 0 || self.target_subset > self.critics {
