@@ -209,7 +209,7 @@ mod tests {
         let other = eval_file(&dir, "other.json", &[(1, true, None), (2, true, None), (9, true, None)]);
         let e = compare("x", std::slice::from_ref(&a), std::slice::from_ref(&other)).unwrap_err().to_string();
         assert!(e.contains("other.json") && e.contains("reset seed 3"), "{e}");
-        let e = compare("x", &[a.clone()], &[]).unwrap_err().to_string();
+        let e = compare("x", std::slice::from_ref(&a), &[]).unwrap_err().to_string();
         assert!(e.contains("one B file per A file"), "{e}");
         let broken = dir.join("broken.json");
         std::fs::write(&broken, r#"{"per_episode": [{"seed": "x"}]}"#).unwrap();
