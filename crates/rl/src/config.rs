@@ -245,6 +245,14 @@ impl RlConfig {
         }
     }
 
+    /// The refinement recipe for strong bases: the [`RlConfig::cpu`] preset with α 0.1 and a
+    /// residual penalty of 0.1 (the best point of the stick sweeps, N = 2 sticks 80 → 90 %; on a
+    /// 94 % two-wire base the one measured recipe that keeps the base's level, where every recipe
+    /// without the penalty collapses it within 20k env steps: docs/studies/refining_two_wires.md).
+    pub fn refine() -> Self {
+        Self { alpha: 0.1, residual_penalty: 0.1, ..Self::cpu() }
+    }
+
     /// The SAC baseline with the same networks.
     pub fn sac() -> Self {
         Self {
@@ -334,7 +342,7 @@ mod tests {
 
     #[test]
     fn presets_are_valid_and_unknown_keys_are_refused() {
-        for c in [RlConfig::study(), RlConfig::cpu(), RlConfig::sac()] {
+        for c in [RlConfig::study(), RlConfig::cpu(), RlConfig::refine(), RlConfig::sac()] {
             c.validate().unwrap();
             let back: RlConfig = serde_json::from_str(&serde_json::to_string(&c).unwrap()).unwrap();
             assert_eq!(back, c);

@@ -19,6 +19,10 @@ pub enum Preset {
     /// The study's settings: 2×512, batch 512, 4 critic updates per step, actor lr 5e-6,
     /// 15k warm-up, 466k steps, bf16 where the CPU has native bf16, f32 elsewhere.
     Study,
+    /// For strong bases: `cpu` with α 0.1 and residual penalty 0.1, which keeps a 94 % two-wire
+    /// base at its level where the same loop without the penalty collapses it
+    /// (docs/studies/refining_two_wires.md).
+    Refine,
 }
 
 impl Preset {
@@ -27,6 +31,7 @@ impl Preset {
         match self {
             Preset::Cpu => RlConfig::cpu(),
             Preset::Study => RlConfig::study(),
+            Preset::Refine => RlConfig::refine(),
         }
     }
 }
