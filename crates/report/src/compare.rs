@@ -65,7 +65,7 @@ pub struct Paired {
     pub p_value: f64,
 }
 
-fn side(files: &[PathBuf], outcomes: &[&Outcome]) -> Side {
+fn side(files: &[PathBuf], outcomes: &[Outcome]) -> Side {
     let successes = outcomes.iter().filter(|o| o.success).count();
     let mut failures_by_phase = BTreeMap::new();
     for o in outcomes.iter().filter(|o| !o.success) {
@@ -114,8 +114,8 @@ pub fn compare(label: &str, a_files: &[PathBuf], b_files: &[PathBuf]) -> Result<
     Ok(Paired {
         label: label.into(),
         episodes: pairs.len(),
-        a: side(a_files, &a_all.iter().collect::<Vec<_>>()),
-        b: side(b_files, &b_all.iter().collect::<Vec<_>>()),
+        a: side(a_files, &a_all),
+        b: side(b_files, &b_all),
         fixed,
         broken,
         p_value: mcnemar_exact(fixed, broken),

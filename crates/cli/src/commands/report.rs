@@ -78,12 +78,14 @@ pub fn compare(a: &CompareArgs) -> Result<()> {
             .and_then(|v| v["seed"].as_u64())
             .map_or_else(|| p.display().to_string(), |s| format!("seed {s}"))
     };
+    // The pooled comparison first: it refuses unequal file counts before any row is made.
+    let pooled = compare("pooled", &a.a, &a.b)?;
     let mut rows = Vec::new();
     for (fa, fb) in a.a.iter().zip(&a.b) {
         rows.push(compare(&seed_of(fa), std::slice::from_ref(fa), std::slice::from_ref(fb))?);
     }
-    if a.a.len() != a.b.len() || a.a.len() > 1 {
-        rows.push(compare("pooled", &a.a, &a.b)?);
+    if a.a.len() > 1 {
+        rows.push(pooled);
     }
     print!("{}", markdown(&rows, &a.a_name, &a.b_name));
     if let Some(out) = &a.json {
